@@ -10,10 +10,13 @@ from __future__ import annotations
 import csv
 import json
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
+from track_twin.core import _butterworth, en13848
 from track_twin.core.en13848 import (
     CLASSES,
     DEFAULT_LIMIT_TABLE,
@@ -94,6 +97,135 @@ def test_isolated_bump_keeps_its_position():
 def test_too_coarse_spacing_is_refused():
     with pytest.raises(InputError, match="too coarse"):
         band_filter(np.zeros(100), 1.5, (3.0, 25.0))
+
+
+# -- the numpy Butterworth against scipy.signal ------------------------------------------------
+# scipy.signal is the reference here (nobody in this project wrote it); the package itself no
+# longer imports it.  Cases: the D1 (3-25 m) and D2 (25-70 m) bands of QualityConfig at
+# spacings 0.05-0.5 m, orders 2/4/6 (4 is the default filter_order) and the odd orders 3/5,
+# whose real prototype pole gives two real band-pass poles in D1 (λ ratio 8.3 > 3 + 2√2) and a
+# conjugate pair in D2 (ratio 2.8).
+_CASES = [
+    (dx, band, order)
+    for dx in (0.05, 0.1, 0.25, 0.5)
+    for band in ((3.0, 25.0), (25.0, 70.0))
+    for order in (2, 3, 4, 5, 6)
+]
+
+
+def _scipy_sos(dx, band, order):
+    from scipy import signal
+
+    return signal.butter(order, [1.0 / band[1], 1.0 / band[0]], btype="bandpass", fs=1.0 / dx,
+                         output="sos")
+
+
+@pytest.mark.parametrize("dx, band, order", _CASES)
+def test_sos_frequency_response_is_scipy_butter(dx, band, order):
+    from scipy import signal
+
+    fs = 1.0 / dx
+    ours = en13848._sos(dx, band, order)
+    ref = _scipy_sos(dx, band, order)
+    assert ours.shape == ref.shape == (order, 6)
+    np.testing.assert_array_equal(ours[1:, :3], np.tile([1.0, 0.0, -1.0], (order - 1, 1)))
+    assert ours[0, 1] == 0.0 and ours[0, 2] == -ours[0, 0]  # zeros at z = +1 and z = -1
+    np.testing.assert_array_equal(ours[:, 3], 1.0)
+    f = np.concatenate([np.linspace(0.0, fs / 2, 4001), [1.0 / band[1], 1.0 / band[0]]])
+    _, h_ref = signal.sosfreqz(ref, worN=f, fs=fs)
+    h = _butterworth.sos_response(ours, f, fs)
+    # 1e-10 of the peak gain (1): both are the same design in double precision; the poles
+    # nearest the unit circle (D2 at 0.05 m, 1 - |p| ~ 4e-3) amplify coefficient rounding
+    # (1e-16) to 1.1e-11 at worst over these cases, while any design error (gain, an edge, a
+    # pole) is >= 1e-4
+    assert np.max(np.abs(h - h_ref)) <= 1e-10 * np.max(np.abs(h_ref))
+    lam = np.array([2.1, band[0], 5.0, 10.0, band[1], 50.0, 100.0, 1000.0])
+    lam = lam[lam > 2 * dx]
+    g_ref = np.abs(signal.sosfreqz(ref, worN=1.0 / lam, fs=fs)[1]) ** 2
+    np.testing.assert_allclose(band_gain(lam, dx, band, order), g_ref, rtol=0, atol=1e-10)
+
+
+def _random_profile(rng, n, dx):
+    # a random walk (long waves dominate, as on real track) plus white noise and a sine
+    x = np.arange(n) * dx
+    return (1e-4 * np.cumsum(rng.standard_normal(n)) + 1e-3 * rng.standard_normal(n)
+            + 2e-3 * np.sin(2 * np.pi * x / 11.0 + rng.uniform(0, 6)))
+
+
+@pytest.mark.parametrize("dx, band, order", _CASES)
+def test_band_filter_is_scipy_sosfiltfilt(dx, band, order):
+    from scipy import signal
+
+    rng = np.random.default_rng(int(dx * 1000) + 7 * order + int(band[0]))
+    # a long profile, and one of two longest wavelengths (shorter than the pad of six: the
+    # padding reflects repeatedly)
+    for n in (int(round(700.0 / dx)), int(round(2 * band[1] / dx))):
+        z = _random_profile(rng, n, dx)
+        pad = int(math.ceil(en13848._PAD_WAVELENGTHS * band[1] / dx))
+        zp = np.pad(z, pad, mode="reflect", reflect_type="odd")
+        ref = signal.sosfiltfilt(_scipy_sos(dx, band, order), zp, padtype=None)[pad:pad + n]
+        out = band_filter(z, dx, band, order)
+        assert out.shape == ref.shape
+        # 1e-10 of the output RMS: rounding in the two recursions (forward substitution here,
+        # scipy's direct form II transposed there) grows with the slowest poles' time constants
+        # to 2.5e-11 of the RMS at worst (D2 at 0.05 m, mostly scipy's own rounding: 2.5e-11
+        # from an extended-precision recursion, this code 6e-12); a wrong initial condition,
+        # gain or pole is orders of magnitude larger
+        rms = math.sqrt(float(np.mean(ref**2)))
+        assert np.max(np.abs(out - ref)) <= 1e-10 * rms
+
+
+def test_low_level_sosfiltfilt_and_zi_are_scipy():
+    from scipy import signal
+
+    sos = _scipy_sos(0.1, (3.0, 25.0), 4)
+    np.testing.assert_allclose(_butterworth.sosfilt_zi(sos), signal.sosfilt_zi(sos), rtol=1e-12,
+                               atol=1e-14 * np.abs(sos[0, 0]))
+    # a filter with a non-zero DC gain, so that every section's zi is used
+    lp = signal.butter(4, 0.05, output="sos")
+    np.testing.assert_allclose(_butterworth.sosfilt_zi(lp), signal.sosfilt_zi(lp), rtol=1e-10,
+                               atol=1e-12)
+    x = np.cumsum(np.random.default_rng(3).standard_normal(3000))
+    ref = signal.sosfiltfilt(lp, x, padtype=None)
+    assert np.max(np.abs(_butterworth.sosfiltfilt(lp, x) - ref)) <= 1e-10 * np.sqrt(np.mean(ref**2))
+
+
+def test_band_filter_errors_are_scipy_butter_s():
+    with pytest.raises(ValueError, match="nonnegative integer"):
+        band_filter(np.zeros(100), DX, (3.0, 25.0), 2.5)
+    with pytest.raises(ValueError, match="Wn\\[0\\] must be less than Wn\\[1\\]"):
+        band_gain(10.0, DX, (25.0, 3.0))
+    with pytest.raises(ValueError, match="0 < Wn < fs/2"):
+        band_gain(10.0, 1.5, (3.0, 25.0))
+
+
+NO_SCIPY_SIGNAL = r"""
+import importlib.abc, sys
+class Block(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name == "scipy.signal" or name.startswith("scipy.signal."):
+            raise ImportError(f"blocked: {name}")
+        return None
+sys.meta_path.insert(0, Block())
+import numpy as np
+import track_twin.core.irregularity
+from track_twin.core.en13848 import band_filter, band_gain, evaluate
+from track_twin.core.profile import Profile
+x = np.arange(0.0, 500.0, 0.25)
+rep = evaluate(Profile(x, 7e-3 * np.sin(2 * np.pi * x / 10.0)))
+band_filter(np.sin(x), 0.25, (25.0, 70.0), 4)
+band_gain([5.0, 10.0], 0.25, (3.0, 25.0))
+assert "scipy.signal" not in sys.modules
+print(rep.quality_class)
+"""
+
+
+def test_filtering_never_imports_scipy_signal():
+    # in a fresh interpreter: this test process has scipy.signal loaded by the tests above
+    proc = subprocess.run([sys.executable, "-c", NO_SCIPY_SIGNAL], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "alert"
 
 
 # -- SD per segment ---------------------------------------------------------------------------

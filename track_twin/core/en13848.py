@@ -22,10 +22,15 @@ What is computed
 
 The filter, and why
 -------------------
-A digital Butterworth band-pass (``scipy.signal.butter(N, [1/λ_max, 1/λ_min], "bandpass")``:
-the order-N low-pass prototype mapped to a band-pass, 2N poles) with its -3 dB points at the
-band limits, applied forward and backward (``scipy.signal.sosfiltfilt``), N = ``filter_order``
-(default 4).
+A digital Butterworth band-pass with its -3 dB points at the band limits, applied forward and
+backward, N = ``filter_order`` (default 4).  It is the textbook digital Butterworth (the design
+of ``scipy.signal.butter(N, [1/λ_max, 1/λ_min], "bandpass")``, computed here with numpy by
+:mod:`track_twin.core._butterworth` so that no process has to import ``scipy.signal``): the
+analog order-N low-pass prototype poles, band edges pre-warped, the low-pass → band-pass
+transform (2N poles) and the bilinear transform; each of the N second-order sections has its
+zeros at z = +1 and z = -1 and one conjugate pole pair.  Zero phase is a forward then a
+backward pass, each started from the steady state of a step at the first sample it sees (as
+``scipy.signal.sosfiltfilt`` with ``padtype=None`` does).
 
 * **Zero phase**: the forward-backward pass cancels the phase, so defects keep their position
   and shape (a causal filter would shift and skew them; EN 13848 compares positions between
@@ -66,13 +71,17 @@ from pathlib import Path
 
 import numpy as np
 
+from . import _butterworth
 from .errors import ConfigError, InputError
 from .params import Config, param
 from .profile import DEFAULT_MAX_GAP_M, Profile
 
 
 def _signal():
-    """scipy.signal, imported on first use (it costs ~0.5 s, which every CLI call would pay)."""
+    """scipy.signal, imported on first use (it costs 0.7-0.9 s, which every CLI call would pay).
+
+    Not used here any more (the band-pass is :mod:`._butterworth`); kept for
+    :func:`track_twin.core.irregularity.welch_psd`, the PSD check only."""
     from scipy import signal
 
     return signal
@@ -394,19 +403,20 @@ def band_filter(level_m, dx_m: float, band_m, order: int = 4) -> np.ndarray:
     # e^-1 every ~λ_max/2.4, so the start-up transient has died out (< 1e-6) at the data
     pad = int(math.ceil(_PAD_WAVELENGTHS * lam_hi / dx_m))
     zp = np.pad(z, pad, mode="reflect", reflect_type="odd")
-    return _signal().sosfiltfilt(sos, zp, padtype=None)[pad:pad + z.size]
+    return _butterworth.sosfiltfilt(sos, zp)[pad:pad + z.size]
 
 
 def _sos(dx_m: float, band_m, order: int) -> np.ndarray:
-    return _signal().butter(order, [1.0 / band_m[1], 1.0 / band_m[0]], btype="bandpass",
-                         fs=1.0 / dx_m, output="sos")
+    """Second-order sections of the Butterworth band-pass (wavenumbers in cycles per metre);
+    ValueError as ``scipy.signal.butter`` for a band not inside (0, Nyquist) or a bad order."""
+    return _butterworth.bandpass_sos(order, 1.0 / band_m[1], 1.0 / band_m[0], 1.0 / dx_m)
 
 
 def band_gain(wavelength_m, dx_m: float, band_m, order: int = 4) -> np.ndarray:
     """Amplitude gain of :func:`band_filter` at ``wavelength_m`` (m) for spacing ``dx_m`` (m):
     the forward-backward magnitude ``|H|²`` of the digital filter (dimensionless)."""
     lam = np.atleast_1d(np.asarray(wavelength_m, dtype=float))
-    _, h = _signal().sosfreqz(_sos(dx_m, band_m, order), worN=1.0 / lam, fs=1.0 / dx_m)
+    h = _butterworth.sos_response(_sos(dx_m, band_m, order), 1.0 / lam, 1.0 / dx_m)
     return np.abs(h) ** 2
 
 
