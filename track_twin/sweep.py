@@ -20,13 +20,11 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from .core.errors import ConfigError
-from .core.sweep import ProgressFn, SweepResult, run_sweep
+from .core.sweep import DEFAULT_SPEEDS_KMH, ProgressFn, SweepResult, run_sweep
 from .scenario import build_scenario
 
 __all__ = ["DEFAULT_SPEEDS_KMH", "scenario_sweep", "daf_figure", "force_history_figure", "sweep_figure", "save"]
 
-#: The paper's speed range (200–360 km/h).
-DEFAULT_SPEEDS_KMH = (200.0, 240.0, 280.0, 320.0, 360.0)
 
 
 def scenario_sweep(

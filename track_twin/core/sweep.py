@@ -28,7 +28,10 @@ import numpy as np
 
 from .errors import ConfigError
 
-__all__ = ["SweepResult", "run_sweep"]
+__all__ = ["DEFAULT_SPEEDS_KMH", "SweepResult", "run_sweep"]
+
+#: The paper's speed range (200–360 km/h).
+DEFAULT_SPEEDS_KMH = (200.0, 240.0, 280.0, 320.0, 360.0)
 
 #: ``passage(speed_kmh, seed)`` -> PassageResult
 PassageFn = Callable[[float, int], Any]

@@ -18,7 +18,7 @@ import numpy as np
 
 from ...core.errors import ConfigError
 from ...core.vehicles import vehicle_names
-from ...sweep import DEFAULT_SPEEDS_KMH, force_history_figure, daf_figure, save, scenario_sweep, sweep_figure
+from ...core.sweep import DEFAULT_SPEEDS_KMH
 from ..api import Progress, add_config, add_json, add_plot, config_of, emit, to_json
 
 HELP = "dynamic amplification of the contact force vs speed over irregularity realisations"
@@ -48,6 +48,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # the figure module imports matplotlib: only when this verb runs (every CLI call builds
+    # every verb's parser)
+    from ...sweep import daf_figure, force_history_figure, save, scenario_sweep, sweep_figure
+
     if args.vehicle is not None and args.vehicle not in vehicle_names():
         raise ConfigError(f"unknown vehicle `{args.vehicle}` (choices: {', '.join(vehicle_names())})")
     if args.realisations < 1:
