@@ -7,6 +7,13 @@ look-ups of the bag writer need.  And every node started here must stay on this 
 processes started together (a test, the launcher) gets its own ``ROS_DOMAIN_ID`` so that it
 neither sees nor disturbs another graph on the same host.
 
+Discovery: Fast DDS (the default RMW) announces a new participant 5 times 100 ms apart, then
+every 3 s; when the graph's processes start together on a busy machine, a participant that
+missed another's first announcements finds it 3 s later.  Unless the user points Fast DDS at
+their own XML profiles, ``FASTRTPS_DEFAULT_PROFILES_FILE`` names the shipped
+``track_twin/data/fastdds_discovery.xml`` (announcements for the first 2 s, then every second;
+nothing else changes, the discovery range is applied by the RMW on top of it).
+
 No ROS import here: this module is used before ``rclpy`` is loaded.
 """
 
@@ -17,6 +24,7 @@ import sys
 from typing import Mapping, MutableMapping
 
 __all__ = [
+    "DISCOVERY_PROFILE",
     "DOMAIN_ID_MAX",
     "DOMAIN_ID_MIN",
     "ament_prefixes",
@@ -24,6 +32,11 @@ __all__ = [
     "pick_domain_id",
     "ros_env",
 ]
+
+#: Fast DDS participant profile with quicker discovery announcements (see the module docstring).
+DISCOVERY_PROFILE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "fastdds_discovery.xml")
+#: Variables through which a user chooses their own Fast DDS XML profiles.
+_PROFILE_VARS = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
 
 #: Domain ids handed out by :func:`pick_domain_id` (all safe with the default DDS port mapping).
 DOMAIN_ID_MIN = 1
@@ -56,13 +69,17 @@ def node_defaults(env: MutableMapping[str, str] | None = None) -> MutableMapping
     """Set, in place, what one node process needs (default: ``os.environ``).
 
     ``AMENT_PREFIX_PATH`` gains ``sys.prefix``; ``ROS_AUTOMATIC_DISCOVERY_RANGE`` becomes
-    ``LOCALHOST`` when unset or empty.  ``ROS_DOMAIN_ID`` is left alone: nodes started by hand
-    must share the user's domain.  Call before ``rclpy.init()``.
+    ``LOCALHOST`` when unset or empty; ``FASTRTPS_DEFAULT_PROFILES_FILE`` names
+    :data:`DISCOVERY_PROFILE` unless the user set it (or ``FASTDDS_DEFAULT_PROFILES_FILE``).
+    ``ROS_DOMAIN_ID`` is left alone: nodes started by hand must share the user's domain.  Call
+    before ``rclpy.init()``.
     """
     env = os.environ if env is None else env
     _with_prefix(env)
     if not env.get("ROS_AUTOMATIC_DISCOVERY_RANGE"):
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    if not any(env.get(k) for k in _PROFILE_VARS) and os.path.isfile(DISCOVERY_PROFILE):
+        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = DISCOVERY_PROFILE
     return env
 
 

@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import os
+import subprocess
 import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
 
-from track_twin.ros_env import DOMAIN_ID_MAX, DOMAIN_ID_MIN, ament_prefixes, node_defaults, pick_domain_id, ros_env
+from track_twin.ros_env import DISCOVERY_PROFILE, DOMAIN_ID_MAX, DOMAIN_ID_MIN, ament_prefixes, node_defaults, pick_domain_id, ros_env
 
 
 def test_ros_env_defaults():
     env = ros_env({"PATH": "/bin"}, domain_id=42)
+    assert env["FASTRTPS_DEFAULT_PROFILES_FILE"] == DISCOVERY_PROFILE
     assert env["AMENT_PREFIX_PATH"].split(os.pathsep)[0] == sys.prefix
     assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
     assert env["ROS_DOMAIN_ID"] == "42"
@@ -34,3 +38,30 @@ def test_node_defaults_leave_domain_alone():
     node_defaults(env)
     assert env["ROS_DOMAIN_ID"] == "" and env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
     assert ament_prefixes({"AMENT_PREFIX_PATH": "/a"}) == ["/a", sys.prefix]
+
+
+def test_discovery_profile_default_and_user_choice():
+    assert ros_env({})["FASTRTPS_DEFAULT_PROFILES_FILE"] == DISCOVERY_PROFILE
+    assert ros_env({"FASTRTPS_DEFAULT_PROFILES_FILE": "/u.xml"})["FASTRTPS_DEFAULT_PROFILES_FILE"] == "/u.xml"
+    assert "FASTRTPS_DEFAULT_PROFILES_FILE" not in ros_env({"FASTDDS_DEFAULT_PROFILES_FILE": "/u.xml"})
+
+
+def test_discovery_profile_loads_cleanly_in_fast_dds(tmp_path):
+    """The shipped profile is the default participant profile and Fast DDS parses it without a
+    complaint (Fast DDS reports a bad file as ``XMLPARSER Error`` on stdout and goes on without it)."""
+    root = ET.parse(DISCOVERY_PROFILE).getroot()
+    ns = {"p": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+    part = root.find("p:participant", ns)
+    assert part is not None and part.get("is_default_profile") == "true"
+    count = part.find("p:rtps/p:builtin/p:discovery_config/p:initialAnnouncements/p:count", ns)
+    assert count is not None and int(count.text) > 5
+    env = ros_env(domain_id=pick_domain_id() % 50 + 40)
+    code = "import rclpy; from rclpy.node import Node; rclpy.init(); n = Node('profile_probe'); n.destroy_node(); rclpy.shutdown(); print('ok')"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stdout + out.stderr
+    # the check above can fail: a broken profile is reported the same way
+    bad = tmp_path / "broken.xml"
+    bad.write_text(Path(DISCOVERY_PROFILE).read_text()[:200])
+    out = subprocess.run([sys.executable, "-c", code], env={**env, "FASTRTPS_DEFAULT_PROFILES_FILE": str(bad)},
+                         capture_output=True, text=True, timeout=60)
+    assert "XMLPARSER" in out.stdout + out.stderr
