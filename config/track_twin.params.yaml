@@ -10,6 +10,8 @@ settlement_accumulator:
     n_max: .nan                # [cycles] stop at this N; NaN = prediction.n_max of config_file
     y_max: .nan                # [m] stop at this settlement; NaN = prediction.y_max
     delta_cycles: .nan         # [cycles] ΔN per iteration; NaN = prediction.delta_cycles
+    publish_clock: false       # publish /clock = service time (N / traffic rate since N = 0), for use_sim_time
+    traffic_rate: .nan         # [axles/day] rate of that clock; NaN = prediction.traffic_rate
 train_passage:
   ros__parameters:
     config_file: ""

@@ -117,6 +117,8 @@ def test_run_end_to_end_matches_predict(launch, ros_procs, tmp_path, short_refer
         np.testing.assert_allclose(resp.sleeper_deflection_max_m, rec.deflection_m[0], rtol=RTOL)
     for q, rec in zip(qualities, ref.records):
         assert math.isclose(q.d1_max_m, rec.metrics["d1_max_m"], rel_tol=RTOL)
+    # what is derived from a geometry carries its stamp (wall-clock time of its publication here)
+    _assert_stamps_follow_geometry(bag)
     # the monitor's prediction of the intervention limit = the engine's crossing (+ the date)
     il = next(c for c in ref.limit_crossings if c.level == "intervention")
     assert qualities[-1].cycles_to_intervention_limit == pytest.approx(il.cycles, rel=RTOL, abs=1e-6)
@@ -144,6 +146,69 @@ def test_run_end_to_end_matches_predict(launch, ros_procs, tmp_path, short_refer
     assert report["load_cycles"] == 150000.0 and len(report["records"]) == k + 1
 
     _readers_nobody_here_wrote(bag, sum(counts.values()))
+
+
+def _stamp_ns(msg) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+def _assert_stamps_follow_geometry(bag: Path) -> dict[int, int]:
+    """Passage, response and quality of iteration i carry the stamp of geometry i; the vehicle
+    states that stamp + their time in the passage.  Returns {iteration: geometry stamp ns}."""
+    with BagReader(bag) as r:
+        geo = {g.iteration: _stamp_ns(g) for g in (m.decode() for m in r.messages("/track/geometry"))}
+        derived = [m.decode() for t in ("/train/passage", "/track/response", "/track/quality") for m in r.messages(t)]
+        states = [m.decode() for m in r.messages("/vehicle/state")]
+    assert len(set(geo.values())) == len(geo)  # one stamp per state of the section
+    assert derived and all(_stamp_ns(m) == geo[m.iteration] for m in derived)
+    assert states and all(abs(_stamp_ns(s) - geo[s.iteration] - round(s.time_s * 1e9)) <= 1 for s in states)
+    return geo
+
+
+def test_sim_time_runs_on_the_service_time_of_the_section(launch, ros_procs, tmp_path, short_reference):
+    """``--sim-time``: /clock = N / traffic rate (days since N = 0) from the accumulator; every
+    node runs on it (use_sim_time), and the result is the same prediction."""
+    setup, ref = short_reference
+    cfg = _write_config(tmp_path / "short.yaml", SHORT)
+    bag = tmp_path / "bags" / "sim"
+    p, out = launch(cfg, bag, "--sim-time", "--json")
+    rc = p.wait(timeout=120)  # bound: 120 s (a few seconds on an idle 2-core machine)
+    stdout, stderr = ros_procs.output(p)
+    assert rc == 0, stdout + stderr
+    rate = SHORT["prediction"]["traffic_rate"]
+    with BagReader(bag) as r:
+        clocks = [m.decode().clock for m in r.messages("/clock")]
+        geometries = [m.decode() for m in r.messages("/track/geometry")]
+        settlements = [m.decode() for m in r.messages("/track/settlement")]
+        diagnostics = [m.decode() for m in r.messages("/diagnostics")]
+    # one tick per state of the section, at exactly N / rate days
+    service_ns = [round(g.load_cycles / rate * 86400e9) for g in geometries]
+    assert [c.sec * 1_000_000_000 + c.nanosec for c in clocks] == service_ns
+    assert service_ns[0] == 0 and service_ns[-1] == round(150000.0 / rate * 86400e9)  # 3 days
+    assert list(_assert_stamps_follow_geometry(bag).values()) == service_ns
+    assert [_stamp_ns(s) for s in settlements] == service_ns[1:]
+    # the nodes' own clocks are the service time: their diagnostics are stamped with it, not with
+    # the wall clock (~1.8e9 s since 1970)
+    node_stamps = [_stamp_ns(d) for d in diagnostics
+                   if any(s.name.split(":")[0] in ("train_passage", "track_response", "irregularity_monitor")
+                          for s in d.status)]
+    assert node_stamps and max(node_stamps) <= service_ns[-1]
+    assert json.loads(stdout)["max_settlement_m"] == pytest.approx(ref.max_settlement_m, rel=RTOL)
+
+
+def test_sim_time_needs_a_traffic_rate(ros_procs, tmp_path):
+    cfg = _write_config(tmp_path / "norate.yaml", {"prediction": {"n_max": 1.5e5}})
+    p = ros_procs.start("-m", "track_twin", "run", "--config", str(cfg), "--bag", str(tmp_path / "b"), "--sim-time",
+                        name="norate")
+    assert p.wait(timeout=60) == 1
+    out, err = ros_procs.output(p)
+    assert err.strip() == "track-twin run: error: `--sim-time` needs prediction.traffic_rate (axles/day) in the config"
+    assert not (tmp_path / "b").exists()
+    p = ros_procs.start("-m", "track_twin.nodes.settlement_accumulator", "--ros-args", "-p", f"config_file:={cfg}",
+                        "-p", "publish_clock:=true", name="norate_node")
+    assert p.wait(timeout=30) == 1
+    lines = [line for line in "\n".join(ros_procs.output(p)).splitlines() if line.strip()]
+    assert len(lines) == 1 and "`publish_clock` needs a traffic rate" in lines[0], lines
 
 
 def _diagnostic_names(bag: Path) -> list[str]:

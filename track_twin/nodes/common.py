@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import array
 import time
 from typing import Any, Callable, Mapping
 
@@ -21,7 +22,7 @@ from ..core.errors import InputError, TrackTwinError
 from ..ros_env import node_defaults
 from .topics import qos_profile, spec
 
-__all__ = ["load_setup", "level_on_grid", "node_main", "publisher_qos", "wait_matched"]
+__all__ = ["float64_array", "load_setup", "level_on_grid", "node_main", "publisher_qos", "stamp_plus", "wait_matched"]
 
 FRAME_ID = "track"
 
@@ -41,11 +42,32 @@ def publisher_qos(name: str, overrides: Mapping[str, Any] | None = None):
     return qos_profile(spec(name))
 
 
-def header(node: Any, msg: Any) -> Any:
-    """Stamp ``msg.header`` with the node's clock (sim time under ``use_sim_time``)."""
-    msg.header.stamp = node.get_clock().now().to_msg()
+def float64_array(values) -> array.array:
+    """A float64[] message field from an array: ``array.array('d')`` is the generated setters'
+    fast path (a list is checked element by element in Python, ~0.4 µs per value)."""
+    return array.array("d", np.ascontiguousarray(values, dtype=np.float64).tobytes())
+
+
+def header(node: Any, msg: Any, stamp: Any = None) -> Any:
+    """Stamp ``msg.header``: with ``stamp`` (a ``builtin_interfaces/Time``) when given, else the
+    node's clock (sim time under ``use_sim_time``).
+
+    The twin's stamps say which state of the section a message belongs to: the accumulator
+    stamps each geometry (with its ``/clock`` when it publishes one); a passage, a response and a
+    quality carry the stamp of the geometry (or passage) they were computed from, as derived
+    data does in ROS, so a bag lines them up whatever the processing time was.
+    """
+    msg.header.stamp = node.get_clock().now().to_msg() if stamp is None else stamp
     msg.header.frame_id = FRAME_ID
     return msg
+
+
+def stamp_plus(stamp: Any, seconds: float) -> Any:
+    """``stamp`` (``builtin_interfaces/Time``) + ``seconds`` (>= 0), as a new Time."""
+    from builtin_interfaces.msg import Time
+
+    ns = stamp.sec * 1_000_000_000 + stamp.nanosec + int(round(seconds * 1e9))
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 def level_on_grid(x_m, level_m, grid_x_m: np.ndarray) -> np.ndarray:

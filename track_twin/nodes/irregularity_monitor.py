@@ -129,7 +129,7 @@ class IrregularityMonitorNode(Node):
                            d1_max_x_m=rep.d1_max_x_m, sd_max_m=rep.sd_max_m, alert_limit_m=lim.al_m,
                            intervention_limit_m=lim.il_m, immediate_action_limit_m=lim.ial_m,
                            sd_alert_limit_m=lim.sd_alert_m, quality_class=rep.quality_class,
-                           verdict=CLASSES.index(rep.quality_class), message=rep.verdict))
+                           verdict=CLASSES.index(rep.quality_class), message=rep.verdict), geo.header.stamp)
         seg_verdicts = []
         statuses = []
         for i, s in enumerate(rep.segments):

@@ -115,12 +115,14 @@ class GraphLauncher:
     params_file : ROS params file for every node (default: the shipped one)
     progress : stream for progress lines (None: quiet)
     timeout_s : limit on the whole loop
+    sim_time : run on the section's service time: ``publish_clock:=true`` on the accumulator and
+        ``use_sim_time:=true`` on the four nodes (the recorder keeps wall-clock receive times)
     """
 
     def __init__(self, config_file: str | None, bag_dir: Path, log_dir: Path, env: dict[str, str], *,
                  params_file: Path | None = None, progress: TextIO | None = sys.stderr,
                  timeout_s: float = 600.0, startup_timeout_s: float = 60.0,
-                 extra_args: dict[str, list[str]] | None = None):
+                 extra_args: dict[str, list[str]] | None = None, sim_time: bool = False):
         self.config_file = config_file
         self.bag_dir = Path(bag_dir).resolve()
         self.log_dir = Path(log_dir)
@@ -130,6 +132,10 @@ class GraphLauncher:
         self.timeout_s = timeout_s
         self.startup_timeout_s = startup_timeout_s
         self.extra_args = extra_args or {}
+        self.sim_time = sim_time
+        self.edges = dict(EDGES)
+        if sim_time:  # the accumulator's service-time clock drives every node's clock
+            self.edges["/clock"] = ("settlement_accumulator", ("recorder",) + PHYSICS)
         self.children: dict[str, Child] = {}
         self._settlement = None
         self._quality = None
@@ -156,6 +162,8 @@ class GraphLauncher:
             cmd += ["-p", "autostart:=false"]
         if name in ("train_passage", "track_response"):
             cmd += ["-p", "wait_subscribers:=2"]
+        if self.sim_time and name in PHYSICS:
+            cmd += ["-p", "use_sim_time:=true"] + (["-p", "publish_clock:=true"] if name == "settlement_accumulator" else [])
         return cmd + list(self.extra_args.get(name, ()))
 
     def _start_all(self) -> None:
@@ -204,7 +212,8 @@ class GraphLauncher:
 
         from .topics import qos_profile, spec
 
-        for key in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "AMENT_PREFIX_PATH", "ROS_LOG_DIR"):
+        for key in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "AMENT_PREFIX_PATH", "ROS_LOG_DIR",
+                    "FASTRTPS_DEFAULT_PROFILES_FILE"):
             if key in self.env:
                 os.environ[key] = self.env[key]
         self._ctx = Context()
@@ -251,7 +260,7 @@ class GraphLauncher:
     def _connected(self, node: Any) -> list[str]:
         """What the graph still misses (empty: connected)."""
         missing = []
-        for topic, (pub, subs) in EDGES.items():
+        for topic, (pub, subs) in self.edges.items():
             pubs = {i.node_name for i in node.get_publishers_info_by_topic(topic)}
             got = {i.node_name for i in node.get_subscriptions_info_by_topic(topic)}
             if pub is not None and pub not in pubs:
@@ -262,7 +271,10 @@ class GraphLauncher:
         return missing
 
     # -- the run --------------------------------------------------------------------------------
-    def run(self, on_started: Callable[[dict[str, int]], None] | None = None) -> RunOutcome:
+    def run(self, on_started: Callable[[dict[str, int]], None] | None = None,
+            on_connected: Callable[[], None] | None = None) -> RunOutcome:
+        """Start, connect, run the loop, stop (module docstring).  ``on_started(pids)`` is called
+        once the processes are started, ``on_connected()`` when the loop is about to start."""
         t0 = time.monotonic()
         timings: dict[str, float] = {}
         node = None
@@ -286,6 +298,8 @@ class GraphLauncher:
                     self._spin(0.05)
                 timings["startup_s"] = time.monotonic() - t0
                 self.say(f"graph connected in {timings['startup_s']:.2f} s; running the loop")
+                if on_connected is not None:
+                    on_connected()
                 t_loop = time.monotonic()
                 self._start_loop()
                 end = t_loop + self.timeout_s

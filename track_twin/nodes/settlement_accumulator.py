@@ -11,6 +11,13 @@ finished when that response is in (``/diagnostics`` ``settlement_accumulator: lo
 ``state=finished``).  Services ``~/get_state`` (GetState) and ``~/reset`` (Reset: restart
 from the initial geometry at N = ``load_cycles``).
 
+Time: with ``publish_clock`` the node is the graph's time source for ``use_sim_time``: the
+section's service time, N / traffic rate (days) since N = 0 (``rosgraph_msgs/Clock`` on
+``/clock`` before each geometry; the geometry and the settlement are stamped with it, and the
+other nodes stamp what they derive from a geometry with the geometry's stamp).  Counting from
+N = 0 rather than from a calendar date keeps ``builtin_interfaces/Time`` (int32 seconds) clear of
+2038 for any service life; the dates are in ``track/quality``.
+
 Run: ``settlement_accumulator --ros-args -p config_file:=config/paper.yaml``
 """
 
@@ -23,11 +30,11 @@ from typing import Any, Mapping
 import numpy as np
 from rclpy.node import Node
 
-from ..core.errors import InputError
+from ..core.errors import ConfigError, InputError
 from ..core.params import Config, param
 from ..core.predict import STOP_ITERATIONS, STOP_N_MAX, STOP_Y_MAX, SettlementAccumulator
 from ..core.settlement import SettlementState as CoreState
-from .common import header, load_setup, node_main, publisher_qos
+from .common import float64_array, header, load_setup, node_main, publisher_qos
 from .diagnostics import DiagnosticsPublisher, Level
 from .params import ConfigParameters
 
@@ -46,6 +53,8 @@ class AccumulatorParams(Config):
     n_max: float | None = param(None, unit="cycles", doc="stop at this N (overrides prediction.n_max)", gt=0.0)
     y_max: float | None = param(None, unit="m", doc="stop at this settlement (overrides prediction.y_max)", gt=0.0)
     delta_cycles: float | None = param(None, unit="cycles", doc="ΔN per iteration (overrides prediction.delta_cycles)", gt=0.0)
+    publish_clock: bool = param(False, unit="-", doc="publish /clock = the section's service time (N / traffic rate since N = 0) and stamp with it; for use_sim_time")
+    traffic_rate: float | None = param(None, unit="axles/day", doc="traffic rate of the /clock (default: prediction.traffic_rate)", gt=0.0)
 
 
 class SettlementAccumulatorNode(Node):
@@ -70,6 +79,16 @@ class SettlementAccumulatorNode(Node):
         self._set_pub = self.create_publisher(SettlementState, "track/settlement", publisher_qos("track/settlement", qos))
         self._sub = self.create_subscription(TrackResponse, "track/response", self._on_response,
                                              publisher_qos("track/response", qos))
+        self._clock_pub = None
+        self._rate = p.traffic_rate or self.config.traffic_rate
+        if p.publish_clock:
+            if not self._rate:
+                raise ConfigError("parameter `publish_clock` needs a traffic rate: set `traffic_rate` "
+                                  "or prediction.traffic_rate (axles/day) in the config")
+            from rosgraph_msgs.msg import Clock
+
+            self._Clock = Clock
+            self._clock_pub = self.create_publisher(Clock, "/clock", publisher_qos("/clock", qos))
         self._diag = DiagnosticsPublisher(self)
         self.create_service(GetState, "~/get_state", self._get_state)
         self.create_service(Reset, "~/reset", self._reset)
@@ -158,10 +177,30 @@ class SettlementAccumulatorNode(Node):
         self._report(Level.OK, f"finished: {self.acc.stop_reason}")
 
     # -- messages -------------------------------------------------------------------------------
+    def service_time(self, cycles: float) -> Any:
+        """``builtin_interfaces/Time`` of the service time at ``cycles``: N / traffic rate days."""
+        from builtin_interfaces.msg import Time
+
+        ns = int(round(float(cycles) / self._rate * 86400e9))
+        if not 0 <= ns < 2**31 * 1_000_000_000:
+            raise InputError(f"service time of N = {cycles:g} cycles at {self._rate:g} axles/day is beyond "
+                             "the 68 years builtin_interfaces/Time holds")
+        return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+    def _stamp(self) -> Any:
+        """The stamp of the current state: the service time (published on /clock first) with
+        ``publish_clock``, else None (the node's clock)."""
+        if self._clock_pub is None:
+            return None
+        t = self.service_time(self.acc.cycles)
+        self._clock_pub.publish(self._Clock(clock=t))
+        return t
+
     def _publish_geometry(self, level: np.ndarray, no_passage: bool) -> None:
-        g = header(self, self._Geometry(iteration=self.iteration, load_cycles=float(self.acc.cycles), no_passage=no_passage))
-        g.x_m = self.setup.grid_x_m.tolist()
-        g.level_m = level.tolist()
+        g = header(self, self._Geometry(iteration=self.iteration, load_cycles=float(self.acc.cycles), no_passage=no_passage),
+                   self._stamp())
+        g.x_m = float64_array(self.setup.grid_x_m)
+        g.level_m = float64_array(level)
         g.sleeper_x_m = self._sleeper_x.tolist()
         g.settlement_m = self.acc.state.tau_m.tolist()
         self._geometry = g
@@ -171,7 +210,8 @@ class SettlementAccumulatorNode(Node):
         tau = self.acc.state.tau_m
         reason = self.acc.stop_reason
         s = header(self, self._State(iteration=self.iteration, load_cycles=float(self.acc.cycles),
-                                     delta_cycles=float(delta), law=str(self.setup.law.to_dict().get("name", ""))))
+                                     delta_cycles=float(delta), law=str(self.setup.law.to_dict().get("name", ""))),
+                   None if self._clock_pub is None else self.service_time(self.acc.cycles))
         s.sleeper_x_m = self._sleeper_x.tolist()
         s.settlement_m = tau.tolist()
         s.settlement_max_m, s.settlement_mean_m = float(np.max(tau)), float(np.mean(tau))

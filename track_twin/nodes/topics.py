@@ -43,8 +43,10 @@ TOPICS: tuple[TopicSpec, ...] = (
               "decimated live vehicle state for plots; by train_passage"),
     TopicSpec("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "reliable", "volatile", 10,
               "OK/WARN/ERROR/STALE per node task; by every node"),
-    TopicSpec("/clock", "rosgraph_msgs/msg/Clock", "best_effort", "volatile", 1,
-              "simulation time, when a player or the launcher drives use_sim_time"),
+    TopicSpec("/clock", "rosgraph_msgs/msg/Clock", "reliable", "volatile", 10,
+              "service time of the section (N / traffic rate since N = 0) for use_sim_time; by "
+              "settlement_accumulator with publish_clock (reliable, so the recorder keeps every tick; "
+              "rclpy's best-effort clock subscriptions match it)"),
 )  # fmt: skip
 
 _BY_NAME = {t.name: t for t in TOPICS}

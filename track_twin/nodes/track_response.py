@@ -94,7 +94,8 @@ class TrackResponseNode(Node):
             self.get_logger().error(f"response to passage {msg.iteration} failed: {exc}")
             self._diag.report("response", Level.ERROR, str(exc), {"iteration": msg.iteration})
             return
-        out = header(self, self._Response(iteration=msg.iteration, load_cycles=msg.load_cycles, component=msg.component))
+        out = header(self, self._Response(iteration=msg.iteration, load_cycles=msg.load_cycles, component=msg.component),
+                     msg.header.stamp)
         out.sleeper_x_m = r.sleeper_x_m.tolist()
         out.sleeper_deflection_max_m = r.sleeper_deflection_max_m.tolist()
         out.ballast_compression_max_m = r.ballast_compression_max_m.tolist()

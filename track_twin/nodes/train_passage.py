@@ -19,7 +19,7 @@ from rclpy.node import Node
 
 from ..core.errors import TrackTwinError
 from ..core.params import Config, param
-from .common import header, level_on_grid, load_setup, node_main, publisher_qos, wait_matched
+from .common import float64_array, header, level_on_grid, load_setup, node_main, publisher_qos, stamp_plus, wait_matched
 from .diagnostics import DiagnosticsPublisher, Level
 from .params import ConfigParameters
 
@@ -71,9 +71,10 @@ class TrainPassageNode(Node):
         static = np.asarray(r.static_wheel_loads_n, dtype=float)
         m = header(self, self._Passage(iteration=geo.iteration, load_cycles=geo.load_cycles, component=component,
                                        vehicle=r.vehicle, source="simulated", speed_m_s=float(r.speed_m_s),
-                                       dt_s=float(r.dt_s), n_axles=F.shape[1], n_samples=F.shape[0]))
-        m.time_s = r.time_s.tolist()
-        m.contact_force_n = F.T.ravel().tolist()
+                                       dt_s=float(r.dt_s), n_axles=F.shape[1], n_samples=F.shape[0]),
+                   geo.header.stamp)
+        m.time_s = float64_array(r.time_s)
+        m.contact_force_n = float64_array(F.T.ravel())
         m.axle_x0_m = r.wheel_x_m[0].tolist()
         m.static_load_n = static.tolist()
         m.dynamic_amplification = (F.max(axis=0) / static).tolist()
@@ -100,7 +101,8 @@ class TrainPassageNode(Node):
         units = ["rad" if "pitch" in name else "m" for name in names]
         for k in np.unique(np.linspace(0, nt - 1, min(n, nt)).round().astype(int)):
             s = header(self, self._State(iteration=geo.iteration, time_s=float(r.time_s[k]),
-                                         position_m=float(r.wheel_x_m[k, 0]), speed_m_s=float(r.speed_m_s)))
+                                         position_m=float(r.wheel_x_m[k, 0]), speed_m_s=float(r.speed_m_s)),
+                       stamp_plus(geo.header.stamp, max(0.0, float(r.time_s[k]))))
             s.dof_names, s.dof_units = names, units
             s.dof_values = r.vehicle_state_m[k].tolist()
             s.contact_force_n = r.contact_force_n[k].tolist()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -30,6 +31,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", metavar="DIR", help="report directory (default: <bag>_report/ beside the bag)")
     parser.add_argument("--params-file", metavar="FILE.yaml",
                         help="ROS params file for the nodes (default: the shipped config/track_twin.params.yaml)")
+    parser.add_argument("--sim-time", action="store_true",
+                        help="run the graph on the section's service time: the accumulator publishes /clock = "
+                        "N / prediction.traffic_rate (days since N = 0) and the nodes use_sim_time")
     parser.add_argument("--timeout", type=float, default=900.0, metavar="S",
                         help="give up when the loop has not finished after S seconds (default 900)")
     add_json(parser)
@@ -47,14 +51,24 @@ def _cycles_text(c: float, date: str) -> str:
     return f"N = {c:,.0f} cycles" + (f" ({date})" if date else "")
 
 
+def _import_report_modules() -> None:
+    """What the report needs (matplotlib, the bag reader): imported while the loop runs, on the
+    core the nodes leave idle (the passage and the response alternate)."""
+    from ... import figures_prediction, prediction_io  # noqa: F401
+    from ...nodes import result  # noqa: F401
+
+
 def run(args: argparse.Namespace) -> int:
     from ...prediction import build_prediction
     from ...ros_env import ros_env
 
+    t0 = time.monotonic()
     cfg = config_of(args)
     setup = build_prediction(cfg)  # validates the whole scenario before anything starts
     if args.timeout <= 0:
         raise ConfigError(f"`--timeout` must be > 0 s, got {args.timeout:g}")
+    if args.sim_time and not setup.config.traffic_rate:
+        raise ConfigError("`--sim-time` needs prediction.traffic_rate (axles/day) in the config")
     name = time.strftime("run_%Y%m%d-%H%M%S")
     bag = Path(args.bag) if args.bag else Path("bags") / name
     if bag.exists():
@@ -69,11 +83,16 @@ def run(args: argparse.Namespace) -> int:
 
     launcher = GraphLauncher(
         str(Path(args.config).resolve()) if args.config else None, bag, out / "logs", ros_env(),
-        params_file=params, timeout_s=args.timeout,
+        params_file=params, timeout_s=args.timeout, sim_time=args.sim_time,
     )
-    outcome = launcher.run()
+    validate_s = time.monotonic() - t0
+    importer = threading.Thread(target=_import_report_modules, name="report-imports", daemon=True)
+    outcome = launcher.run(on_connected=importer.start)
+    outcome.timings["validate_s"] = validate_s
     if outcome.code != 0:
         return _failed(outcome, bag, out)
+    if importer.is_alive():
+        importer.join()
     return _report(args, setup, outcome, bag, out)
 
 
@@ -92,6 +111,7 @@ def _failed(outcome: Any, bag: Path, out: Path) -> int:
 
 
 def _report(args: argparse.Namespace, setup: Any, outcome: Any, bag: Path, out: Path) -> int:
+    t0 = time.monotonic()
     from ...figures_prediction import contact_force_figure, profile_evolution_figure, save, settlement_vs_cycles_figure
     from ...nodes.result import read_run
     from ...prediction_io import write_outputs
@@ -108,6 +128,8 @@ def _report(args: argparse.Namespace, setup: Any, outcome: Any, bag: Path, out: 
     }), out / FIGURES[2])
     q = outcome.quality
     t = outcome.timings
+    t["report_s"] = time.monotonic() - t0
+    t["command_s"] = t["validate_s"] + t.get("total_s", 0.0) + t["report_s"]
     summary = {
         "bag": str(bag), "report": str(out), "figures": [str(out / f) for f in FIGURES],
         "outputs": {k: str(v) for k, v in files.items()},
@@ -139,8 +161,9 @@ def _report(args: argparse.Namespace, setup: Any, outcome: Any, bag: Path, out: 
         f"  bag:                 {bag}/ ({sum(rec.counts.values())} messages on {len(rec.counts)} topics)",
         f"  figures:             {', '.join(str(out / f) for f in FIGURES)}",
         f"  data:                {', '.join(str(p) for p in files.values())}",
-        f"  wall time:           {t.get('total_s', 0):.2f} s (start-up {t.get('startup_s', 0):.2f} s, "
-        f"loop {t.get('loop_s', 0):.2f} s, shutdown {t.get('shutdown_s', 0):.2f} s)",
+        f"  wall time:           {t['command_s']:.2f} s (validation {t['validate_s']:.2f} s, start-up "
+        f"{t.get('startup_s', 0):.2f} s, loop {t.get('loop_s', 0):.2f} s, shutdown {t.get('shutdown_s', 0):.2f} s, "
+        f"report {t['report_s']:.2f} s)",
     ]
     emit(args, summary, lines)
     return 0
