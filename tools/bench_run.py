@@ -1,16 +1,19 @@
 #!/usr/bin/env python3
 """Benchmark: `track-twin run` (the ROS graph) against the in-process prediction, as JSON.
 
-    .venv/bin/python tools/bench_run.py [--config config/paper.yaml] [--repeat 2]
+    .venv/bin/python tools/bench_run.py [--config config/paper.yaml] [--repeat 3]
 
-For each repeat (alternating, so that both see the same machine load):
+For each repeat (interleaved, so that all three see the same machine load):
 
-* ``predict``: a fresh process running ``build_prediction(cfg).run()`` (what ``track-twin
-  predict`` computes) — wall time of the whole process (imports included) and of the loop alone;
+* ``predict``: the command ``track-twin predict --config ... --quiet`` — wall time of the process;
+* ``engine``: a fresh process running ``build_prediction(cfg).run()`` (what ``track-twin
+  predict`` computes, without the command line) — wall time and the loop alone;
 * ``run``: ``track-twin run --config ... --json`` into a temporary bag — wall time of the whole
-  command and the launcher's own split (start-up until the graph is connected, loop, shutdown).
+  command and its own split (validation, start-up until the graph is connected, loop, shutdown,
+  report).
 
-Target (issue 6): run wall ≤ 2 × predict wall + 5 s.  Prints one JSON object on stdout.
+Target (issue 6): run wall ≤ 2 × predict wall + 5 s, on the medians.  Prints one JSON object on
+stdout.
 """
 
 from __future__ import annotations
@@ -42,7 +45,14 @@ print(json.dumps({"loop_s": t2 - t1, "load_cycles": r.load_cycles, "passages": r
 """
 
 
-def _predict(config: str) -> dict:
+def _predict_cli(config: str) -> dict:
+    t0 = time.perf_counter()
+    subprocess.run([str(Path(PY).with_name("track-twin")), "predict", "--config", config, "--quiet"],
+                   capture_output=True, text=True, check=True, cwd=ROOT)
+    return {"wall_s": time.perf_counter() - t0}
+
+
+def _engine(config: str) -> dict:
     t0 = time.perf_counter()
     out = subprocess.run([PY, "-c", PREDICT, config], capture_output=True, text=True, check=True, cwd=ROOT)
     wall = time.perf_counter() - t0
@@ -66,28 +76,30 @@ def _run(config: str, tmp: Path, k: int) -> dict:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", default=str(ROOT / "config" / "paper.yaml"))
-    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=3)
     a = ap.parse_args()
-    predict, run = [], []
+    predict, engine, run = [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(a.repeat):
-            predict.append(_predict(a.config))
+            predict.append(_predict_cli(a.config))
+            engine.append(_engine(a.config))
             run.append(_run(a.config, Path(tmp), k))
     med = lambda rows, key: statistics.median(r[key] for r in rows)  # noqa: E731
     p_wall, r_wall = med(predict, "wall_s"), med(run, "wall_s")
+    split = ("validate_s", "startup_s", "loop_s", "shutdown_s", "report_s")
     out = {
         "config": a.config,
         "cpus": os.cpu_count(),
         "load_average_1min": os.getloadavg()[0],
-        "predict": {"wall_s": p_wall, "loop_s": med(predict, "loop_s"), "runs": predict},
-        "run": {"wall_s": r_wall, "startup_s": med(run, "startup_s"), "loop_s": med(run, "loop_s"),
-                "shutdown_s": med(run, "shutdown_s"), "runs": run},
-        "same_result": all(abs(r["max_settlement_m"] - p["max_settlement_m"]) <= 1e-9 * p["max_settlement_m"]
-                           and r["load_cycles"] == p["load_cycles"] for r, p in zip(run, predict)),
+        "predict": {"wall_s": p_wall, "runs": predict},
+        "engine": {"wall_s": med(engine, "wall_s"), "loop_s": med(engine, "loop_s"), "runs": engine},
+        "run": {"wall_s": r_wall, **{k: med(run, k) for k in split}, "runs": run},
+        "same_result": all(abs(r["max_settlement_m"] - e["max_settlement_m"]) <= 1e-9 * e["max_settlement_m"]
+                           and r["load_cycles"] == e["load_cycles"] for r, e in zip(run, engine)),
         "target_s": 2 * p_wall + 5.0,
         "ratio_run_over_predict": r_wall / p_wall,
         "within_target": r_wall <= 2 * p_wall + 5.0,
-        "loop_ratio": med(run, "loop_s") / med(predict, "loop_s"),
+        "loop_ratio_run_over_engine": med(run, "loop_s") / med(engine, "loop_s"),
     }
     print(json.dumps(out, indent=2))
     return 0

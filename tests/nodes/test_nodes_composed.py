@@ -153,3 +153,44 @@ def test_params_file_names_every_declared_parameter():
     for node, cls in tables.items():
         assert set(params[node]["ros__parameters"]) == {s.name for s in cls.param_table()}, node
     assert set(params["recorder"]["ros__parameters"]) <= {s.name for s in RecorderConfig.param_table()}
+
+
+@pytest.mark.ros
+def test_parameter_changes_apply_to_the_next_message(ros_context, short):
+    """A running node takes an accepted ``ros2 param set`` from its next message on; a bad value
+    or a read-only parameter (what shapes the section's state) is refused with the reason."""
+    from rclpy.parameter import Parameter
+    from track_twin_msgs.msg import TrackGeometry
+
+    from track_twin.nodes.irregularity_monitor import IrregularityMonitorNode
+    from track_twin.nodes.settlement_accumulator import SettlementAccumulatorNode
+
+    setup, _ = short
+    mon = IrregularityMonitorNode(setup, context=ros_context)
+    acc = SettlementAccumulatorNode(setup, context=ros_context, parameter_overrides=[Parameter("autostart", value=False)])
+    try:
+        out = []
+        mon._pub.publish = out.append  # capture instead of sending
+        geo = TrackGeometry(iteration=0, load_cycles=0.0)
+        geo.x_m, geo.level_m = setup.grid_x_m.tolist(), setup.initial_level_m.tolist()
+        mon._on_geometry(geo)
+        (r,) = mon.set_parameters([Parameter("line_speed_kmh", value=160.0)])
+        assert r.successful
+        mon._on_geometry(geo)
+        before, after = out
+        assert before.line_speed_m_s == pytest.approx(setup.line_speed_kmh / 3.6)
+        assert after.line_speed_m_s == pytest.approx(160.0 / 3.6) and after.speed_row != before.speed_row
+        assert after.intervention_limit_m != before.intervention_limit_m
+        (r,) = mon.set_parameters([Parameter("trend_window", value=1)])
+        assert not r.successful and "out of range" in r.reason  # the descriptor's range, checked by rclpy
+        (r,) = mon.set_parameters([Parameter("start_date", value="13/12/2026")])
+        assert not r.successful and "`start_date` must be an ISO date YYYY-MM-DD" in r.reason
+        mon._on_geometry(geo)
+        assert out[-1].line_speed_m_s == after.line_speed_m_s  # the refused values changed nothing
+        (r,) = mon.set_parameters([Parameter("config_file", value="other.yaml")])
+        assert not r.successful and "read-only" in r.reason
+        (r,) = acc.set_parameters([Parameter("n_max", value=5.0e5)])
+        assert not r.successful and "read-only" in r.reason
+    finally:
+        mon.destroy_node()
+        acc.destroy_node()
