@@ -64,6 +64,7 @@ setup(
             "track_response = track_twin.nodes.track_response:main",
             "irregularity_monitor = track_twin.nodes.irregularity_monitor:main",
             "recorder = track_twin.nodes.recorder:main",
+            "player = track_twin.nodes.player:main",
         ],
     },
 )

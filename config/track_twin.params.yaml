@@ -36,3 +36,14 @@ recorder:
     chunk_size: 1048576        # [B]
     flush_period_s: 1.0        # [s] what a kill -9 can lose at most
     compression: zstd          # zstd | lz4 | none
+player:                        # replays a bag (python -m track_twin.nodes.player -p bag:=DIR)
+  ros__parameters:
+    rate: 1.0                  # recorded pace x rate; 0 = as fast as possible
+    start_offset_s: 0.0        # [s] from the bag's first message
+    duration_s: .nan           # [s] NaN = to the end
+    loop: false
+    clock: false               # publish /clock from the bag's log times (for use_sim_time)
+    clock_hz: 40.0             # [Hz] /clock ticks between messages
+    wait_subscribers: 0        # start once every played topic has this many subscriptions
+    wait_timeout_s: 10.0       # [s] longest such wait (and for acknowledgements at the end)
+    linger_s: 0.0              # [s] stay up after the end so late joiners get latched topics

@@ -141,6 +141,7 @@ def test_params_file_names_every_declared_parameter():
     """config/track_twin.params.yaml holds exactly each node's parameters (a typo would be
     silently ignored by ROS, so the test checks it)."""
     from track_twin.nodes.irregularity_monitor import MonitorParams
+    from track_twin.nodes.player import PlayerConfig
     from track_twin.nodes.recorder import RecorderConfig
     from track_twin.nodes.settlement_accumulator import AccumulatorParams
     from track_twin.nodes.track_response import ResponseParams
@@ -149,10 +150,11 @@ def test_params_file_names_every_declared_parameter():
     params = yaml.safe_load((ROOT / "config" / "track_twin.params.yaml").read_text())
     tables = {"settlement_accumulator": AccumulatorParams, "train_passage": PassageParams,
               "track_response": ResponseParams, "irregularity_monitor": MonitorParams}
-    assert set(params) == {*tables, "recorder"}
+    assert set(params) == {*tables, "recorder", "player"}
     for node, cls in tables.items():
         assert set(params[node]["ros__parameters"]) == {s.name for s in cls.param_table()}, node
     assert set(params["recorder"]["ros__parameters"]) <= {s.name for s in RecorderConfig.param_table()}
+    assert set(params["player"]["ros__parameters"]) <= {s.name for s in PlayerConfig.param_table()}
 
 
 @pytest.mark.ros

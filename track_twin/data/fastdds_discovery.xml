@@ -10,6 +10,11 @@
   another's first 0.5 s finds it only at the next 3 s announcement, which made the graph connect
   in ~4.3 s instead of ~2 s (docs/ros.md).  Announcing for the first 2 s and then every second
   closes that gap for the price of a few more small UDP datagrams on the loopback interface.
+
+  Reliable writers send a heartbeat every 100 ms instead of every 3 s: a sample lost on a busy
+  machine is repaired within 0.1 s, and Publisher.wait_for_all_acked (the player's end of
+  playback) returns within 0.1 s of the last acknowledgement instead of up to 3 s later.  The
+  ROS QoS of each publisher (reliability, durability, history, depth) is still set by rmw on top.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <participant profile_name="track_twin_participant" is_default_profile="true">
@@ -25,4 +30,9 @@
       </builtin>
     </rtps>
   </participant>
+  <data_writer profile_name="track_twin_writer" is_default_profile="true">
+    <times>
+      <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+    </times>
+  </data_writer>
 </profiles>
