@@ -193,7 +193,7 @@ class BagReader:
                 raise BagError(f"topic {unknown[0]} is not in the bag (topics: {', '.join(self.topics)})")
         try:
             for schema, channel, msg in self._reader.iter_messages(
-                topics=topics, start_time=start_ns, end_time=end_ns, log_time_order=True, reverse=reverse
+                topics=topics, starting_at=start_ns, ending_before=end_ns, log_time_order=True, reverse=reverse
             ):
                 yield BagMessage(
                     topic=channel.topic,

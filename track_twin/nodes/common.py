@@ -112,6 +112,7 @@ def wait_matched(node: Any, publisher: Any, count: int, timeout_s: float) -> boo
 def node_main(factory: Callable[[], Any], name: str, args: list[str] | None = None) -> int:
     """The Jazzy ``main()`` of a node: init, build, spin, shut down; returns the exit code."""
     import rclpy
+    from rclpy._rclpy_pybind11 import RCLError
     from rclpy.executors import ExternalShutdownException
 
     node_defaults()
@@ -126,6 +127,11 @@ def node_main(factory: Callable[[], Any], name: str, args: list[str] | None = No
     except TrackTwinError as exc:
         rclpy.logging.get_logger(name).fatal(str(exc))
         code = 1
+    except RCLError:
+        # a SIGINT/SIGTERM that lands between two spin iterations shuts the context down
+        # before the next wait set is built ("context not valid"): a normal stop, not a crash
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()
