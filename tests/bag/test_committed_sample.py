@@ -38,3 +38,18 @@ def test_info_on_the_sample(capsys):
     out = json.loads(capsys.readouterr().out)
     assert {t["name"] for t in out["topics"]} == TOPICS
     assert out["key_results"]["settlement"]["load_cycles"] == 150_000
+
+
+def test_sample_stamps_follow_their_geometry():
+    """The sample was recorded with the current stamping: what is derived from a geometry
+    (passage, response, quality) carries its stamp (docs/ros.md, Time and stamps)."""
+    from track_twin.bag import BagReader
+
+    def ns(m):
+        return m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+
+    with BagReader(SAMPLE) as r:
+        geo = {g.iteration: ns(g) for g in (m.decode() for m in r.messages("/track/geometry"))}
+        derived = [m.decode() for t in ("/train/passage", "/track/response", "/track/quality") for m in r.messages(t)]
+    assert sorted(geo) == [0, 1, 2, 3] and len(derived) == 12
+    assert all(ns(m) == geo[m.iteration] for m in derived)

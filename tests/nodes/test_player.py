@@ -23,6 +23,18 @@ from track_twin.nodes.player import Due, choose_qos, make_schedule, select_topic
 
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLE = ROOT / "bags" / "sample_prediction"
+
+
+def _offset_s() -> float:
+    """A start offset 65 % into the sample (its last iteration and its end), in whole ms."""
+    from track_twin.bag import BagReader
+
+    with BagReader(SAMPLE) as r:
+        return round(0.65 * r.duration_ns / 1e9, 3)
+
+
+#: Start offset of the window tests (s): the sample is re-recorded now and then, so it is not fixed.
+OFFSET_S = _offset_s()
 S = 1_000_000_000  # ns per s
 T0 = 1_700_000_000 * S
 #: /a at 0, 2, 4 s; /b at 1, 3 s (log time after T0)
@@ -253,23 +265,25 @@ def _exit_code(procs, p, timeout=20.0) -> int:
 
 @pytest.mark.ros
 def test_plays_every_selected_message_in_order_with_remap(ros_procs, probe):
-    """Bound: 20 s.  37 messages on 6 topics (1.2 s of log time) at rate 4, one topic remapped."""
-    msgs, types = _expected(offset_s=2.3, exclude={"/vehicle/state"})
+    """Bound: 20 s.  The last 35 % of the sample's log time (every topic but /vehicle/state) at
+    rate 4, one topic remapped."""
+    msgs, types = _expected(offset_s=OFFSET_S, exclude={"/vehicle/state"})
     remap = {"/track/quality": "/replayed/quality"}
     for topic in {m.topic for m in msgs}:
         probe.subscribe(remap.get(topic, topic), types[topic])
-    player = _player(ros_procs, "start_offset_s:=2.3", "exclude_topics:=[/vehicle/state]", "rate:=4.0",
+    player = _player(ros_procs, f"start_offset_s:={OFFSET_S}", "exclude_topics:=[/vehicle/state]", "rate:=4.0",
                      "wait_subscribers:=1", remap=("/track/quality:=/replayed/quality",))
     want = defaultdict(list)
     for m in msgs:
         want[m.topic].append(_plain(m.decode()))
-    assert len(msgs) == 37 and len(want) == 6
+    n = len(msgs)
+    assert n >= 10 and len(want) == 6
 
     probe.spin_until(lambda: player.poll() is not None, 20, "for the player to finish")
     probe.spin_for(0.2)
     assert player.returncode == 0, ros_procs.output(player)
     out, err = ros_procs.output(player)
-    assert "played 37 messages on 6 topics in" in err and "Traceback" not in err, err
+    assert f"played {n} messages on 6 topics in" in err and "Traceback" not in err, err
     assert not probe.got["/track/quality"]  # played under its new name only
     for topic, values in want.items():
         got = probe.decoded(remap.get(topic, topic), types[topic])
@@ -277,7 +291,7 @@ def test_plays_every_selected_message_in_order_with_remap(ros_procs, probe):
             got = [a for a in got if not all(s["name"].startswith("player: ") for s in a["status"])]
         assert got == values, topic  # same content, same order
     final = _player_statuses(probe)[-1]
-    assert final["state"] == "finished" and final["played"] == final["total"] == "37", final
+    assert final["state"] == "finished" and final["played"] == final["total"] == str(n), final
 
 
 @pytest.mark.ros
@@ -306,7 +320,7 @@ def test_latched_topic_reaches_a_late_joiner_and_sigint_exits_0(ros_procs, probe
 
 @pytest.mark.ros
 def test_rate_2_halves_the_gaps(ros_procs, probe):
-    """Bound: 20 s.  The whole sample (3.55 s of log time, 41 messages without /vehicle/state)
+    """Bound: 20 s.  The whole sample (every message but /vehicle/state)
     at rate 2.  The send times (``source_timestamp``, the player's clock) of every message are
     checked against log time / 2: each within 40 ms, the whole span within 2 %.  The pacing
     error is ~1 ms on an idle machine; 40 ms leaves room for a shared 2-core machine under load
@@ -342,11 +356,11 @@ def test_rate_2_halves_the_gaps(ros_procs, probe):
 def test_clock_publishes_the_log_times(ros_procs, probe):
     """Bound: 20 s.  With clock, /clock carries every played message's log time (just before
     it), interpolated log time between messages, non-decreasing, within the window."""
-    msgs, types = _expected(offset_s=2.3, exclude={"/vehicle/state"})
+    msgs, types = _expected(offset_s=OFFSET_S, exclude={"/vehicle/state"})
     for topic in {m.topic for m in msgs}:
         probe.subscribe(topic, types[topic])
     probe.subscribe("/clock", "rosgraph_msgs/msg/Clock")
-    player = _player(ros_procs, "start_offset_s:=2.3", "exclude_topics:=[/vehicle/state]", "rate:=2.0",
+    player = _player(ros_procs, f"start_offset_s:={OFFSET_S}", "exclude_topics:=[/vehicle/state]", "rate:=2.0",
                      "clock:=true", "wait_subscribers:=1")
     probe.spin_until(lambda: player.poll() is not None, 20, "for the player to finish")
     probe.spin_for(0.2)
@@ -358,12 +372,14 @@ def test_clock_publishes_the_log_times(ros_procs, probe):
     from track_twin.bag import BagReader
 
     with BagReader(SAMPLE) as r:
-        window_start = r.start_ns + int(2.3 * S)
+        window_start = r.start_ns + int(OFFSET_S * S)
     assert window_start <= values[0] and values[-1] == msgs[-1].log_time_ns
     logs = {m.log_time_ns for m in msgs}
     assert logs <= set(values)  # one tick per message, with its log time
     between = [v for v in values if v not in logs]
-    assert len(between) >= 10  # ~0.6 s of playback at 40 Hz
+    playback_s = (msgs[-1].log_time_ns - window_start) / S / 2.0  # rate 2
+    # 40 Hz ticks between messages; at least half of them (ticks stop at a message's own)
+    assert len(between) >= 0.5 * 40.0 * playback_s >= 4, (len(between), playback_s)
     first_tick = {}
     for src, v in clock:
         first_tick.setdefault(v, src)
