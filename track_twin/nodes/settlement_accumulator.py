@@ -85,6 +85,10 @@ class SettlementAccumulatorNode(Node):
             if not self._rate:
                 raise ConfigError("parameter `publish_clock` needs a traffic rate: set `traffic_rate` "
                                   "or prediction.traffic_rate (axles/day) in the config")
+            try:  # N never passes n_max: if that fits a builtin_interfaces/Time, every N does
+                self.service_time(self.config.n_max)
+            except InputError as exc:
+                raise ConfigError(f"parameter `publish_clock`: {exc}") from None
             from rosgraph_msgs.msg import Clock
 
             self._Clock = Clock
