@@ -77,16 +77,6 @@ from .params import Config, param
 from .profile import DEFAULT_MAX_GAP_M, Profile
 
 
-def _signal():
-    """scipy.signal, imported on first use (it costs 0.7-0.9 s, which every CLI call would pay).
-
-    Not used here any more (the band-pass is :mod:`._butterworth`); kept for
-    :func:`track_twin.core.irregularity.welch_psd`, the PSD check only."""
-    from scipy import signal
-
-    return signal
-
-
 __all__ = [
     "CLASSES",
     "DEFAULT_LIMIT_TABLE",

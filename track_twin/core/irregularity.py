@@ -61,10 +61,18 @@ from typing import Callable
 
 import numpy as np
 
-from .en13848 import Limits, QualityConfig, _signal, band_filter, limits_for, segment_sd
+from .en13848 import Limits, QualityConfig, band_filter, limits_for, segment_sd
 from .errors import ConfigError, InputError
 from .params import Config, param
 from .profile import Profile
+
+
+def _signal():
+    """scipy.signal, imported on first use: it costs 0.7-0.9 s (it pulls in scipy.stats), and
+    only the PSD check (:func:`welch_psd`) needs it; the prediction path never does."""
+    from scipy import signal
+
+    return signal
 
 
 __all__ = [
