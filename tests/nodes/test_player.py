@@ -322,7 +322,7 @@ def test_latched_topic_reaches_a_late_joiner_and_sigint_exits_0(ros_procs, probe
 def test_rate_2_halves_the_gaps(ros_procs, probe):
     """Bound: 20 s.  The whole sample (every message but /vehicle/state)
     at rate 2.  The send times (``source_timestamp``, the player's clock) of every message are
-    checked against log time / 2: each within 40 ms, the whole span within 2 %.  The pacing
+    checked against log time / 2: each within 40 ms, and so the whole span.  The pacing
     error is ~1 ms on an idle machine; 40 ms leaves room for a shared 2-core machine under load
     (a descheduled player publishes late, never early)."""
     msgs, types = _expected(exclude={"/vehicle/state"})
@@ -349,7 +349,8 @@ def test_rate_2_halves_the_gaps(ros_procs, probe):
           f"median {sorted(map(abs, err_s))[len(err_s) // 2] * 1e3:.2f} ms")
     assert max(map(abs, err_s)) < 0.040, err_s
     span_log, span_wall = (sent[-1][0] - log0) / S, (sent[-1][1] - src0) / S
-    assert span_wall == pytest.approx(span_log / 2.0, rel=0.02)
+    # the whole span: within the per-message bound (a wrong rate, 1 or 4, is off by 50 % or more)
+    assert span_wall == pytest.approx(span_log / 2.0, abs=0.040)
 
 
 @pytest.mark.ros
