@@ -22,7 +22,7 @@ from ..core.errors import InputError, TrackTwinError
 from ..ros_env import node_defaults
 from .topics import qos_profile, spec
 
-__all__ = ["float64_array", "load_setup", "level_on_grid", "node_main", "publisher_qos", "stamp_plus", "wait_matched"]
+__all__ = ["float64_array", "load_setup", "level_on_grid", "node_main", "publisher_qos", "stamp_plus", "time_msg", "wait_matched"]
 
 FRAME_ID = "track"
 
@@ -62,12 +62,17 @@ def header(node: Any, msg: Any, stamp: Any = None) -> Any:
     return msg
 
 
-def stamp_plus(stamp: Any, seconds: float) -> Any:
-    """``stamp`` (``builtin_interfaces/Time``) + ``seconds`` (>= 0), as a new Time."""
+def time_msg(ns: int) -> Any:
+    """A ``builtin_interfaces/Time`` of ``ns`` nanoseconds (>= 0)."""
     from builtin_interfaces.msg import Time
 
-    ns = stamp.sec * 1_000_000_000 + stamp.nanosec + int(round(seconds * 1e9))
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    sec, nanosec = divmod(int(ns), 1_000_000_000)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def stamp_plus(stamp: Any, seconds: float) -> Any:
+    """``stamp`` (``builtin_interfaces/Time``) + ``seconds`` (>= 0), as a new Time."""
+    return time_msg(stamp.sec * 1_000_000_000 + stamp.nanosec + int(round(seconds * 1e9)))
 
 
 def level_on_grid(x_m, level_m, grid_x_m: np.ndarray) -> np.ndarray:

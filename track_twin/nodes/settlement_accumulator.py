@@ -34,7 +34,7 @@ from ..core.errors import ConfigError, InputError
 from ..core.params import Config, param
 from ..core.predict import STOP_ITERATIONS, STOP_N_MAX, STOP_Y_MAX, SettlementAccumulator
 from ..core.settlement import SettlementState as CoreState
-from .common import float64_array, header, load_setup, node_main, publisher_qos
+from .common import float64_array, header, load_setup, node_main, publisher_qos, time_msg
 from .diagnostics import DiagnosticsPublisher, Level
 from .params import ConfigParameters
 
@@ -183,26 +183,23 @@ class SettlementAccumulatorNode(Node):
     # -- messages -------------------------------------------------------------------------------
     def service_time(self, cycles: float) -> Any:
         """``builtin_interfaces/Time`` of the service time at ``cycles``: N / traffic rate days."""
-        from builtin_interfaces.msg import Time
-
         ns = int(round(float(cycles) / self._rate * 86400e9))
         if not 0 <= ns < 2**31 * 1_000_000_000:
             raise InputError(f"service time of N = {cycles:g} cycles at {self._rate:g} axles/day is beyond "
                              "the 68 years builtin_interfaces/Time holds")
-        return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+        return time_msg(ns)
 
     def _stamp(self) -> Any:
-        """The stamp of the current state: the service time (published on /clock first) with
-        ``publish_clock``, else None (the node's clock)."""
-        if self._clock_pub is None:
-            return None
-        t = self.service_time(self.acc.cycles)
-        self._clock_pub.publish(self._Clock(clock=t))
-        return t
+        """The stamp of the current state: its service time with ``publish_clock``, else None
+        (the node's clock)."""
+        return None if self._clock_pub is None else self.service_time(self.acc.cycles)
 
     def _publish_geometry(self, level: np.ndarray, no_passage: bool) -> None:
+        stamp = self._stamp()
+        if stamp is not None:  # the clock moves to the new state before its geometry is out
+            self._clock_pub.publish(self._Clock(clock=stamp))
         g = header(self, self._Geometry(iteration=self.iteration, load_cycles=float(self.acc.cycles), no_passage=no_passage),
-                   self._stamp())
+                   stamp)
         g.x_m = float64_array(self.setup.grid_x_m)
         g.level_m = float64_array(level)
         g.sleeper_x_m = self._sleeper_x.tolist()
@@ -215,7 +212,7 @@ class SettlementAccumulatorNode(Node):
         reason = self.acc.stop_reason
         s = header(self, self._State(iteration=self.iteration, load_cycles=float(self.acc.cycles),
                                      delta_cycles=float(delta), law=str(self.setup.law.to_dict().get("name", ""))),
-                   None if self._clock_pub is None else self.service_time(self.acc.cycles))
+                   self._stamp())
         s.sleeper_x_m = self._sleeper_x.tolist()
         s.settlement_m = tau.tolist()
         s.settlement_max_m, s.settlement_mean_m = float(np.max(tau)), float(np.mean(tau))
