@@ -78,6 +78,11 @@ class DiagnosticsPublisher:
     def node_name(self) -> str:
         return self._node.get_name()
 
+    @property
+    def publisher(self) -> Any:
+        """The ``/diagnostics`` publisher (e.g. to wait until what it sent is acknowledged)."""
+        return self._pub
+
     def status(self, task: str, level: Level | int, message: str, values: Mapping[str, Any] | None = None):
         """A status of this node (see :func:`diagnostic_status`)."""
         return diagnostic_status(self.node_name, task, level, message, values)

@@ -77,8 +77,8 @@ from ..bag import BagReader, message_class
 from ..bag.qos import parse_profiles
 from ..core.errors import ConfigError, InputError
 from ..core.params import Config, param
-from .common import node_main, publisher_qos
-from .diagnostics import Level, diagnostic_array, diagnostic_status
+from .common import node_main, publisher_qos, time_msg
+from .diagnostics import DiagnosticsPublisher, Level
 
 __all__ = [
     "Due",
@@ -381,10 +381,7 @@ class Player(Node):
 
             self._ClockMsg = ClockMsg
             self._clock_pub = self.create_publisher(ClockMsg, CLOCK_TOPIC, publisher_qos(CLOCK_TOPIC))
-        from diagnostic_msgs.msg import DiagnosticArray
-
-        # our own publisher (not DiagnosticsPublisher's) so that the end waits for its acks too
-        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", publisher_qos("/diagnostics"))
+        self._diag = DiagnosticsPublisher(self)  # its publisher's acks are awaited at the end too
 
         self.state = "waiting"
         self.played = 0
@@ -497,9 +494,7 @@ class Player(Node):
         if self._last_clock_ns is not None and log_time_ns < self._last_clock_ns:
             log_time_ns = self._last_clock_ns
         self._last_clock_ns = log_time_ns
-        msg = self._ClockMsg()
-        msg.clock.sec, msg.clock.nanosec = divmod(log_time_ns, 1_000_000_000)
-        self._clock_pub.publish(msg)
+        self._clock_pub.publish(self._ClockMsg(clock=time_msg(log_time_ns)))
 
     def _wait_acked(self, pubs: Iterable[Any], timeout_s: float) -> bool:
         from rclpy.duration import Duration
@@ -516,7 +511,7 @@ class Player(Node):
         self.state = "finished"
         self._timer.cancel()
         self._report()
-        if not self._wait_acked([*(self._pubs[n] for n in self._reliable), self._diag_pub], cfg.wait_timeout_s):
+        if not self._wait_acked([*(self._pubs[n] for n in self._reliable), self._diag.publisher], cfg.wait_timeout_s):
             self.get_logger().warning(f"not every reliable message was acknowledged within {cfg.wait_timeout_s:g} s")
         self.get_logger().info(f"played {self.played} messages on {len(self._pubs)} topics in {now_ns / 1e9:.3f} s")
         if cfg.linger_s > 0:
@@ -540,8 +535,7 @@ class Player(Node):
             "played": self.played, "total": len(self._schedule), "pass": self._pass,
             "rate": self.config.rate, "bag": self.config.bag,
         }
-        status = diagnostic_status(self.get_name(), "playback", Level.OK, f"{values['state']}: {self.played} messages played", values)
-        self._diag_pub.publish(diagnostic_array([status], self.get_clock().now().to_msg()))
+        self._diag.report("playback", Level.OK, f"{values['state']}: {self.played} messages played", values)
 
     def destroy_node(self) -> None:
         if getattr(self, "state", "finished") in ("waiting", "playing"):
