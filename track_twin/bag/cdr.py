@@ -45,28 +45,25 @@ def _element(pos: int, ftype: str, value: Any) -> int:
     return _struct(pos, value)
 
 
+def _elements(pos: int, inner: str, value: Any, n: int) -> int:
+    """Position after ``n`` elements of type ``inner`` (the items of ``value``) from ``pos``."""
+    size = _PRIMITIVE.get(inner)
+    if size is not None:
+        return _align(pos, size) + n * size
+    for item in value:
+        pos = _element(pos, inner, item)
+    return pos
+
+
 def _field(pos: int, ftype: str, value: Any) -> int:
     if ftype.startswith("sequence<"):
         inner = ftype[len("sequence<") : -1].split(",")[0].strip()
         pos = _align(pos, 4) + 4
         n = len(value)
-        if n == 0:
-            return pos
-        size = _PRIMITIVE.get(inner)
-        if size is not None:
-            return _align(pos, size) + n * size
-        for item in value:
-            pos = _element(pos, inner, item)
-        return pos
+        return pos if n == 0 else _elements(pos, inner, value, n)
     if ftype.endswith("]"):
         inner, _, count = ftype[:-1].rpartition("[")
-        n = int(count)
-        size = _PRIMITIVE.get(inner)
-        if size is not None:
-            return _align(pos, size) + n * size
-        for item in value:
-            pos = _element(pos, inner, item)
-        return pos
+        return _elements(pos, inner, value, int(count))
     return _element(pos, ftype, value)
 
 
