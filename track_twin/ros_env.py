@@ -25,6 +25,7 @@ from typing import Mapping, MutableMapping
 
 __all__ = [
     "DISCOVERY_PROFILE",
+    "GRAPH_KEYS",
     "DOMAIN_ID_MAX",
     "DOMAIN_ID_MIN",
     "ament_prefixes",
@@ -35,6 +36,10 @@ __all__ = [
 
 #: Fast DDS participant profile with quicker discovery announcements (see the module docstring).
 DISCOVERY_PROFILE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "fastdds_discovery.xml")
+#: What :func:`ros_env` sets for a graph: copy these into ``os.environ`` to put an in-process
+#: node into the same graph as the processes started with that environment.
+GRAPH_KEYS = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "AMENT_PREFIX_PATH", "FASTRTPS_DEFAULT_PROFILES_FILE",
+              "ROS_LOG_DIR")
 #: Variables through which a user chooses their own Fast DDS XML profiles.
 _PROFILE_VARS = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
 

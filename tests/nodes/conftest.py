@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from track_twin.ros_env import pick_domain_id, ros_env
+from track_twin.ros_env import GRAPH_KEYS, pick_domain_id, ros_env
 
 HERE = Path(__file__).resolve().parent
 _counter = itertools.count()
@@ -94,8 +94,9 @@ def ros_procs(tmp_path):
 def ros_context(tmp_path, monkeypatch):
     """An rclpy context in this process, in an isolated graph; shut down at the end."""
     env = _isolated_env(tmp_path)
-    for key in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "AMENT_PREFIX_PATH", "ROS_LOG_DIR"):
-        monkeypatch.setenv(key, env[key])
+    for key in GRAPH_KEYS:
+        if key in env:
+            monkeypatch.setenv(key, env[key])
     import rclpy
     from rclpy.context import Context
 

@@ -209,8 +209,9 @@ class Probe:
 @pytest.fixture
 def probe(ros_procs, monkeypatch):
     """A probe node in the graph of ``ros_procs`` (its ROS_DOMAIN_ID, localhost discovery)."""
-    for key in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "AMENT_PREFIX_PATH", "ROS_LOG_DIR",
-                "FASTRTPS_DEFAULT_PROFILES_FILE"):
+    from track_twin.ros_env import GRAPH_KEYS
+
+    for key in GRAPH_KEYS:
         if key in ros_procs.env:
             monkeypatch.setenv(key, ros_procs.env[key])
     assert ros_procs.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"

@@ -34,6 +34,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, TextIO
 
+from ..ros_env import GRAPH_KEYS
+
 __all__ = ["GraphLauncher", "NODES", "RunOutcome", "default_params_file"]
 
 #: Processes of the graph, in start order (the recorder first, so it sees every publisher).
@@ -212,8 +214,7 @@ class GraphLauncher:
 
         from .topics import qos_profile, spec
 
-        for key in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "AMENT_PREFIX_PATH", "ROS_LOG_DIR",
-                    "FASTRTPS_DEFAULT_PROFILES_FILE"):
+        for key in GRAPH_KEYS:
             if key in self.env:
                 os.environ[key] = self.env[key]
         self._ctx = Context()
