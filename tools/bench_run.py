@@ -34,8 +34,8 @@ PY = sys.executable
 PREDICT = """
 import sys, time, json
 t0 = time.perf_counter()
-from track_twin.config import load_config
-from track_twin.prediction import build_prediction
+from track_twin.scenario.config import load_config
+from track_twin.scenario.prediction import build_prediction
 setup = build_prediction(load_config(sys.argv[1]))
 t1 = time.perf_counter()
 r = setup.run()

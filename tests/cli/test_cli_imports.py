@@ -32,6 +32,6 @@ def test_parser_of_every_verb_imports_nothing_heavy():
 @pytest.mark.parametrize("sample_config", [None, PAPER])
 def test_prediction_set_up_imports_no_figures_and_no_signal(sample_config):
     arg = "None" if sample_config is None else repr(sample_config)
-    code = ("from track_twin.config import load_config; from track_twin.prediction import build_prediction; "
+    code = ("from track_twin.scenario.config import load_config; from track_twin.scenario.prediction import build_prediction; "
             f"s = build_prediction(load_config({arg})); s.base.quality")
     assert _imported(code) == set()

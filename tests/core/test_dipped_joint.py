@@ -50,7 +50,7 @@ from track_twin.core.integrator import IntegrationConfig
 from track_twin.core.passage import PassageConfig, run_passage
 from track_twin.core.profile import Profile
 from track_twin.core.track import Track, TrackConfig, receptance, static_response
-from track_twin.presets import load_vehicle
+from track_twin.scenario.presets import load_vehicle
 
 JOINT_X = 30.3  # mid-bay of the 60 m model (sleepers every 0.6 m from 0)
 LEG_M, TRANSITION_M = 2.0, 3.0

@@ -33,8 +33,8 @@ from track_twin.core.passage import PassageConfig, kernel_available, run_passage
 from track_twin.core.profile import Profile, read_profile_csv
 from track_twin.core.track import Track, TrackConfig, static_response
 from track_twin.core.vehicles import GRAVITY_M_S2, build_vehicle
-from track_twin.presets import load_vehicle
-from track_twin.scenario import build_scenario
+from track_twin.scenario.presets import load_vehicle
+from track_twin.scenario.assemble import build_scenario
 
 VEHICLES = (
     "moving-force",

@@ -42,7 +42,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from track_twin.scenario import build_scenario
+from track_twin.scenario.assemble import build_scenario
 
 CASES = [(1e-4, 4), (5e-5, 4), (1e-4, 8), (5e-5, 8), (1e-4, 16)]
 

@@ -319,7 +319,7 @@ def test_law_from_settlement_config():
 
 def test_registered_sections(tmp_path):
     """The YAML registry finds both sections; a traffic list in YAML builds the mix."""
-    from track_twin.config import load_config, section
+    from track_twin.scenario.config import load_config, section
 
     p = tmp_path / "c.yaml"
     p.write_text(

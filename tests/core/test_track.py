@@ -19,7 +19,7 @@ import scipy.linalg as sla
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from track_twin.config import load_config
+from track_twin.scenario.config import load_config
 from track_twin.core.errors import ConfigError, InputError, TrackTwinError
 from track_twin.core.track import (
     Track,

@@ -30,7 +30,7 @@ from track_twin.core.vehicles import (
     train_axle_positions,
     vehicle_names,
 )
-from track_twin.presets import PRESET_DIR, load_preset, load_vehicle, preset_names
+from track_twin.scenario.presets import PRESET_DIR, load_preset, load_vehicle, preset_names
 
 REL = 1e-9  # see module docstring
 C_FORMULA = 9.3768e10  # N/m^1.5: paper eq. 2 with the REFERENCE values (test_contact checks it)

@@ -76,7 +76,7 @@ def launch(ros_procs, tmp_path):
 @pytest.fixture(scope="module")
 def short_reference():
     """``track-twin predict``'s computation, in this process, on the short scenario."""
-    from track_twin.prediction import build_prediction
+    from track_twin.scenario.prediction import build_prediction
 
     setup = build_prediction(SHORT)
     return setup, setup.run()

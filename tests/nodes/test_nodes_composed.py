@@ -19,7 +19,7 @@ SHORT = {"prediction": {"n_max": 100000.0}}
 
 @pytest.fixture(scope="module")
 def short():
-    from track_twin.prediction import build_prediction
+    from track_twin.scenario.prediction import build_prediction
 
     setup = build_prediction(SHORT)
     return setup, setup.run()
@@ -127,8 +127,8 @@ def test_limit_cycles_interpolates_then_extrapolates():
 
 
 def test_paper_yaml_is_the_default_scenario():
-    from track_twin.config import load_config
-    from track_twin.prediction import build_prediction
+    from track_twin.scenario.config import load_config
+    from track_twin.scenario.prediction import build_prediction
 
     a, b = build_prediction(load_config(ROOT / "config" / "paper.yaml")), build_prediction({})
     assert a.config == b.config and a.law.to_dict() == b.law.to_dict()

@@ -9,7 +9,7 @@ import time
 from typing import Any, Iterable
 
 
-from ..config import load_config, section
+from ..scenario.config import load_config, section
 from ..core.jsonable import jsonable
 
 

@@ -2,7 +2,7 @@ r"""Speed sweep: passages over speeds × irregularity realisations (the seed pap
 
 For every speed :math:`V_i` and realisation (seed) :math:`s_j` one passage is run by a callable
 the caller supplies, ``passage(speed_kmh, seed) -> PassageResult`` — the scenario layer builds
-it from a config (:mod:`track_twin.sweep`), so this module needs no YAML and no presets.  Per
+it from a config (:mod:`track_twin.scenario.speed_sweep`), so this module needs no YAML and no presets.  Per
 speed the sweep keeps, over the realisations,
 
 * the dynamic amplification of the contact force, :math:`\mathrm{DAF}_{ij} = \max_{t,k} F_k(t) / P_k`

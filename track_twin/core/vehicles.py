@@ -199,7 +199,7 @@ class VehicleModel:
 
 
 # ------------------------------------------------------------------------------------------------
-# Preset data (validated; read from YAML by track_twin.presets, outside the core)
+# Preset data (validated; read from YAML by track_twin.scenario.presets, outside the core)
 # ------------------------------------------------------------------------------------------------
 
 
@@ -303,7 +303,7 @@ class VehiclePreset:
     """Validated vehicle data set, as read from a preset file (one rail side derived from it).
 
     Build it with :meth:`from_mapping` from the plain mapping that
-    :func:`track_twin.presets.load_preset` reads from YAML.  Blocks a preset does not define
+    :func:`track_twin.scenario.presets.load_preset` reads from YAML.  Blocks a preset does not define
     are ``None``; a model that needs one raises :class:`ConfigError` naming it.
     """
 
@@ -845,7 +845,7 @@ def build_vehicle(
         ``half-bogie``, ``half-vehicle``, ``train``, or the shorthand ``paper-quarter-bogie`` =
         ``quarter-bogie`` with that preset), or a :class:`VehicleConfig` (or its mapping).
     preset_data : VehiclePreset or mapping
-        The preset's data, as read by :func:`track_twin.presets.load_preset` (plain mapping) or
+        The preset's data, as read by :func:`track_twin.scenario.presets.load_preset` (plain mapping) or
         already validated.  When the config names a built-in preset (``preset``, or the
         shorthand ``paper-quarter-bogie``), the data must be that preset's.
 

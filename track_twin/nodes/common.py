@@ -1,6 +1,6 @@
 """What the four twin nodes share: the scenario from ``config_file``, QoS, stamps, ``main()``.
 
-* :func:`load_setup` builds the :class:`~track_twin.prediction.PredictionSetup` of a scenario
+* :func:`load_setup` builds the :class:`~track_twin.scenario.prediction.PredictionSetup` of a scenario
   YAML (``""`` = the paper's default case), so every node of one graph works on the same track,
   traffic, profile and law as ``track-twin predict`` does with that config.
 * :func:`node_main` is the Jazzy ``main()`` pattern every node module calls: a bad parameter or
@@ -29,8 +29,8 @@ FRAME_ID = "track"
 
 def load_setup(config_file: str):
     """The prediction set-up of a scenario YAML (``""``: all defaults, the paper's case)."""
-    from ..config import load_config
-    from ..prediction import build_prediction
+    from ..scenario.config import load_config
+    from ..scenario.prediction import build_prediction
 
     return build_prediction(load_config(config_file or None))
 

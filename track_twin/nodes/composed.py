@@ -1,7 +1,7 @@
 """The four twin nodes composed in one process (one executor), sharing one scenario set-up.
 
 For tests and quick looks: the same node classes the launcher starts as separate processes,
-built with a shared :class:`~track_twin.prediction.PredictionSetup` (built once) and optional
+built with a shared :class:`~track_twin.scenario.prediction.PredictionSetup` (built once) and optional
 QoS overrides.  ``python -m track_twin.nodes.composed --ros-args -p config_file:=FILE`` runs the
 loop to its end in this process and exits (add the recorder as its own process to record it).
 """

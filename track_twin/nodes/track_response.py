@@ -42,8 +42,8 @@ class ResponseParams(Config):
 
 def track_scenario(config_file: str) -> Any:
     """The scenario of a config without its profile: track, vehicle, integration."""
-    from ..config import load_config
-    from ..scenario import build_scenario
+    from ..scenario.config import load_config
+    from ..scenario.assemble import build_scenario
 
     return build_scenario(load_config(config_file or None), smooth=True)
 

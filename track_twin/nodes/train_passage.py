@@ -1,7 +1,7 @@
 """train_passage node: the coupled vehicle/track passage(s) on every new geometry.
 
 On each ``track/geometry`` (unless it says ``no_passage``) runs one passage per traffic
-component (:meth:`~track_twin.prediction.PredictionSetup.respond`: the scenario's vehicle,
+component (:meth:`~track_twin.scenario.prediction.PredictionSetup.respond`: the scenario's vehicle,
 speed, Hertz contact and HHT-α integration over the geometry's rail level) and publishes
 ``train/passage`` (contact-force histories per axle) and a decimated ``vehicle/state``.
 

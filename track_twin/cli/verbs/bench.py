@@ -20,7 +20,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ...bench import run_benchmarks
+    from ...scenario.bench import run_benchmarks
 
     print(to_json(run_benchmarks(quick=args.quick, repeat=max(1, args.repeat))))
     return 0

@@ -8,7 +8,7 @@ import numpy as np
 
 from ...core.errors import ConfigError
 from ...core.vehicles import modes, vehicle_names
-from ...presets import load_vehicle
+from ...scenario.presets import load_vehicle
 from ..api import add_config, add_json, config_of, emit, section
 
 HELP = "eigenfrequencies and mode shapes of a vehicle model"

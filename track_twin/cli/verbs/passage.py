@@ -6,7 +6,7 @@ import argparse
 
 import numpy as np
 
-from ...scenario import build_scenario
+from ...scenario.assemble import build_scenario
 from ..api import add_config, add_json, add_plot, config_of, emit
 
 HELP = "simulate one passage of a vehicle over the track (HHT-alpha, Hertz contact)"

@@ -6,7 +6,7 @@ import argparse
 import time
 from pathlib import Path
 
-from ...prediction import build_prediction
+from ...scenario.prediction import build_prediction
 from ..api import Progress, add_config, add_json, config_of, emit
 
 HELP = "predict ballast settlement and track quality over load cycles (offline, no ROS)"
@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     if lim.get("note"):
         lines.append(f"  note: {lim['note']}")
     if args.out:
-        from ...prediction_io import write_outputs
+        from ...scenario.outputs import write_outputs
 
         paths = write_outputs(result, args.out)
         figs = _figures(setup, result, Path(args.out))
@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _figures(setup, result, out: Path) -> dict[str, Path]:
-    from ...figures_prediction import (
+    from ...scenario.prediction_figures import (
         contact_force_figure,
         profile_evolution_figure,
         save,
@@ -115,7 +115,7 @@ def _figures(setup, result, out: Path) -> dict[str, Path]:
 
 def _run_many(args: argparse.Namespace, config: dict) -> int:
     from ...core.errors import ConfigError
-    from ...prediction import run_predictions
+    from ...scenario.prediction import run_predictions
 
     if args.realisations < 1 or args.jobs < 1:
         raise ConfigError("`--realisations` and `--jobs` must be >= 1")
@@ -145,8 +145,8 @@ def _run_many(args: argparse.Namespace, config: dict) -> int:
         lines.append(f"  {r['speed_kmh']:10.0f}  {seed:>4}  {r['load_cycles']:12,.0f}  "
                      f"{r['max_settlement_m'] * 1e3:6.3f}  {r['mean_settlement_m'] * 1e3:7.3f}  {r['stop_reason']}")
     if args.out:
-        from ...figures_prediction import save, settlement_at_points_figure, settlement_vs_cycles_figure
-        from ...prediction_io import write_outputs
+        from ...scenario.prediction_figures import save, settlement_at_points_figure, settlement_vs_cycles_figure
+        from ...scenario.outputs import write_outputs
 
         first = {f"{v:.0f} km/h": r for v, s, r in runs if s in (None, 0)}
         outdir = Path(args.out)

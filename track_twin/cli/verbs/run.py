@@ -54,12 +54,12 @@ def _cycles_text(c: float, date: str) -> str:
 def _import_report_modules() -> None:
     """What the report needs (matplotlib, the bag reader): imported while the loop runs, on the
     core the nodes leave idle (the passage and the response alternate)."""
-    from ... import figures_prediction, prediction_io  # noqa: F401
-    from ...nodes import result  # noqa: F401
+    from ...scenario import outputs, prediction_figures  # noqa: F401
+    from ...nodes import run_report  # noqa: F401
 
 
 def run(args: argparse.Namespace) -> int:
-    from ...prediction import build_prediction
+    from ...scenario.prediction import build_prediction
     from ...ros_env import ros_env
 
     t0 = time.monotonic()
@@ -112,9 +112,9 @@ def _failed(outcome: Any, bag: Path, out: Path) -> int:
 
 def _report(args: argparse.Namespace, setup: Any, outcome: Any, bag: Path, out: Path) -> int:
     t0 = time.monotonic()
-    from ...figures_prediction import contact_force_figure, profile_evolution_figure, save, settlement_vs_cycles_figure
-    from ...nodes.result import read_run
-    from ...prediction_io import write_outputs
+    from ...scenario.prediction_figures import contact_force_figure, profile_evolution_figure, save, settlement_vs_cycles_figure
+    from ...nodes.run_report import read_run
+    from ...scenario.outputs import write_outputs
 
     rec = read_run(bag)
     result = rec.result(setup)

@@ -26,9 +26,9 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .core.passage import kernel_available
+from ..core.passage import kernel_available
 from .prediction import build_prediction
-from .scenario import build_scenario
+from .assemble import build_scenario
 
 __all__ = ["run_benchmarks"]
 

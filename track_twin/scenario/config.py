@@ -15,8 +15,8 @@ from typing import Any, Mapping
 
 import yaml
 
-from .core.errors import ConfigError
-from .core.params import Config
+from ..core.errors import ConfigError
+from ..core.params import Config
 
 class _Loader(yaml.SafeLoader):
     """Safe YAML loader that also reads ``1e6``, ``5e-5`` as numbers.

@@ -4,7 +4,7 @@ The bag holds everything the loop did: ``track/geometry`` (level and settlement 
 ``track/settlement`` (ΔN, stop), ``track/response`` (d per sleeper and component),
 ``train/passage`` (contact forces) and ``track/quality`` (D1 max, SD).  Rebuilding the result
 from them gives the same records as ``track-twin predict`` builds in one process, so the same
-writers (:mod:`track_twin.prediction_io`) and figures (:mod:`track_twin.figures_prediction`)
+writers (:mod:`track_twin.scenario.outputs`) and figures (:mod:`track_twin.scenario.prediction_figures`)
 serve both — and a test can hold the two together.
 """
 

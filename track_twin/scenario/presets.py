@@ -24,8 +24,8 @@ import yaml
 
 from .config import yaml_load
 
-from .core.errors import ConfigError
-from .core.vehicles import (
+from ..core.errors import ConfigError
+from ..core.vehicles import (
     BUILTIN_PRESETS,
     VehicleConfig,
     VehicleModel,
@@ -37,7 +37,7 @@ from .core.vehicles import (
 __all__ = ["PRESET_DIR", "preset_names", "preset_path", "load_preset", "load_vehicle"]
 
 #: Directory of the built-in vehicle presets.
-PRESET_DIR = Path(__file__).resolve().parent / "data" / "vehicles"
+PRESET_DIR = Path(__file__).resolve().parents[1] / "data" / "vehicles"
 
 
 def preset_names() -> tuple[str, ...]:

@@ -1,6 +1,6 @@
 """The long-term prediction of a scenario: passages → settlement → new profile (paper Fig. 19).
 
-Wires the physics of :mod:`track_twin.scenario` (coupled passage, static carry-over of the
+Wires the physics of :mod:`track_twin.scenario.assemble` (coupled passage, static carry-over of the
 settlement to the rail line, EN 13848 quality) into the loop engine of
 :mod:`track_twin.core.predict`.  ``track-twin predict`` runs it in one process; the ROS graph
 runs the same pieces in four nodes (:class:`PredictionSetup` is what they share), so both give
@@ -16,12 +16,12 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from .config import section
-from .core.en13848 import evaluate, limits_for
-from .core.passage import PassageResult
-from .core.predict import PredictionConfig, PredictionResult, run_prediction
-from .core.profile import Profile
-from .core.settlement import SettlementConfig, SettlementLaw
-from .scenario import Scenario, build_scenario, vehicle_with_contact
+from ..core.en13848 import evaluate, limits_for
+from ..core.passage import PassageResult
+from ..core.predict import PredictionConfig, PredictionResult, run_prediction
+from ..core.profile import Profile
+from ..core.settlement import SettlementConfig, SettlementLaw
+from .assemble import Scenario, build_scenario, vehicle_with_contact
 
 __all__ = ["PredictionSetup", "build_prediction"]
 
@@ -64,7 +64,7 @@ class PredictionSetup:
         """One passage of traffic component ``component`` over the rail level ``level_m``."""
         result = self.scenarios[component].run(level_m)
         if not result.success:
-            from .core.errors import TrackTwinError
+            from ..core.errors import TrackTwinError
 
             raise TrackTwinError(f"passage of {result.vehicle} failed: {result.message}")
         return result

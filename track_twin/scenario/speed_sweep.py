@@ -1,7 +1,7 @@
 """Speed sweep of a scenario: one config, speeds × irregularity seeds (``track-twin sweep``).
 
 The core sweep (:func:`track_twin.core.sweep.run_sweep`) takes a callable; this module builds
-it from a config with :func:`track_twin.scenario.build_scenario`.  Realisation *j* uses the
+it from a config with :func:`track_twin.scenario.assemble.build_scenario`.  Realisation *j* uses the
 irregularity seed ``irregularity.seed + j``.  The profile of a seed is the same at every
 speed: it is generated and scaled once, for the line speed ``line_speed_kmh`` (default: the
 highest speed of the sweep), so that the envelope shows the same track run faster — not a
@@ -19,9 +19,9 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from .core.errors import ConfigError
-from .core.sweep import DEFAULT_SPEEDS_KMH, ProgressFn, SweepResult, run_sweep
-from .scenario import build_scenario
+from ..core.errors import ConfigError
+from ..core.sweep import DEFAULT_SPEEDS_KMH, ProgressFn, SweepResult, run_sweep
+from .assemble import build_scenario
 
 __all__ = ["DEFAULT_SPEEDS_KMH", "scenario_sweep", "daf_figure", "force_history_figure", "sweep_figure", "save"]
 
@@ -51,7 +51,7 @@ def scenario_sweep(
     realisations : int
         Number of irregularity realisations (seeds ``seed``, ``seed + 1``, ...), >= 1.
     vehicle, preset, dt_s, elements_per_bay
-        As for :func:`track_twin.scenario.build_scenario`.
+        As for :func:`track_twin.scenario.assemble.build_scenario`.
     line_speed_kmh : float, optional
         Line speed that selects the EN 13848-5 limit the profile is scaled to (km/h); default:
         the config's ``irregularity.line_speed_kmh``, else the highest sweep speed.

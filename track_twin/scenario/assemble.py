@@ -3,7 +3,7 @@
 The CLI verbs and the ROS nodes both build their work through this module, so the offline run
 and the ROS graph compute the same numbers from the same config.  Sections used: ``track``,
 ``integration``, ``passage``, ``vehicle``, ``contact``, ``irregularity``, ``quality``,
-``settlement``, ``prediction`` (see :mod:`track_twin.config`).
+``settlement``, ``prediction`` (see :mod:`track_twin.scenario.config`).
 
 Defaults reproduce the paper's case: Table 3 track (90 m), the 1/4 bogie that gives 220.9 Hz
 and 3.82 Hz (``paper-quarter-bogie``), 360 km/h, and a German-low PSD profile in the 3–25 m band
@@ -19,13 +19,13 @@ from typing import Any, Mapping
 import numpy as np
 
 from .config import section
-from .core.en13848 import QualityConfig
-from .core.errors import ConfigError
-from .core.integrator import IntegrationConfig
-from .core.irregularity import IrregularityConfig, generate
-from .core.passage import PassageConfig, PassageResult, run_passage
-from .core.profile import Profile, read_profile_csv
-from .core.track import Track, TrackConfig
+from ..core.en13848 import QualityConfig
+from ..core.errors import ConfigError
+from ..core.integrator import IntegrationConfig
+from ..core.irregularity import IrregularityConfig, generate
+from ..core.passage import PassageConfig, PassageResult, run_passage
+from ..core.profile import Profile, read_profile_csv
+from ..core.track import Track, TrackConfig
 from .presets import load_vehicle
 
 #: The paper's irregularity: German low PSD, 3–25 m, scaled to the intervention limit.
@@ -94,7 +94,7 @@ def build_scenario(
     Parameters
     ----------
     config : mapping
-        Loaded YAML config (:func:`track_twin.config.load_config`), sections optional.
+        Loaded YAML config (:func:`track_twin.scenario.config.load_config`), sections optional.
     vehicle, preset : str
         Vehicle model name and preset (``track-twin modes`` lists them).
     speed_kmh : float

@@ -12,7 +12,7 @@ import json
 from pathlib import Path
 from typing import IO, Any
 
-from .core.predict import PredictionResult
+from ..core.predict import PredictionResult
 
 __all__ = [
     "result_json",

@@ -14,8 +14,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from .core.errors import InputError
-from .core.predict import PredictionResult
+from ..core.errors import InputError
+from ..core.predict import PredictionResult
 
 __all__ = [
     "contact_force_figure",

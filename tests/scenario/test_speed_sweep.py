@@ -11,8 +11,8 @@ import pytest
 from track_twin.cli.api import to_json
 from track_twin.core.errors import ConfigError
 from track_twin.core.sweep import run_sweep
-from track_twin.scenario import build_scenario
-from track_twin.sweep import daf_figure, force_history_figure, save, scenario_sweep, sweep_figure
+from track_twin.scenario.assemble import build_scenario
+from track_twin.scenario.speed_sweep import daf_figure, force_history_figure, save, scenario_sweep, sweep_figure
 
 
 def _fake(speed_kmh, seed, ok=True):

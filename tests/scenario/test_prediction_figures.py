@@ -7,7 +7,7 @@ import pytest
 
 from track_twin.core.errors import InputError
 from track_twin.core.predict import PredictionConfig, run_prediction
-from track_twin.figures_prediction import (
+from track_twin.scenario.prediction_figures import (
     contact_force_figure,
     profile_evolution_figure,
     save,

@@ -15,7 +15,7 @@ import pytest
 
 from track_twin.cli import main
 from track_twin.core.track import Track
-from track_twin.prediction import build_prediction
+from track_twin.scenario.prediction import build_prediction
 
 # y_max out of reach, so every run stops at N_max = 1e6 and the settlements are comparable
 # at the same N (with the default y_max = 5 mm the paper's case stops right at the boundary).

@@ -11,7 +11,7 @@ import pytest
 
 from track_twin.core.predict import PredictionConfig, run_prediction
 from track_twin.core.settlement import GuerinLaw
-from track_twin.prediction_io import (
+from track_twin.scenario.outputs import (
     write_json,
     write_outputs,
     write_settlement_csv,
