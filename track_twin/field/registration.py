@@ -30,8 +30,9 @@ When it refuses, and why
   of independent sample pairs of the two band-limited signals (Bretherton et al. 1999:
   ``N_eff = N / Σ_k ρ_a(k)·ρ_b(k)``, from the signals' own autocorrelations).  ``z`` = 4: the
   chance that unrelated profiles exceed 4 σ₀ at one lag is 3e-5, and below 1e-3 over the
-  few dozen independent lags (one per ~6 m of D1 correlation length) of a ±20 m search.  The short overlaps, where σ₀ is
-  large, are therefore refused even above the 0.5 floor.
+  few dozen independent lags (one per ~6 m of D1 correlation length) of a ±20 m search.
+  Short overlaps, where σ₀ is large, are therefore refused even above the 0.5 floor.
+  A weak best correlation at the edge of the search is reported as weak.
 """
 
 from __future__ import annotations
@@ -201,12 +202,15 @@ def register(
     neff = _n_effective(np.where(common, a, np.nan), np.where(common, b, np.nan))
     sd0 = 1.0 / math.sqrt(neff)
     thr = max(min_correlation, NULL_Z * sd0)
-    if j in (0, lags.size - 1):
+    if j in (0, lags.size - 1) and cc[j] >= thr:
         raise InputError(
             f"the best correlation ({cc[j]:.2f}) is at the edge of the search (offset {lags[j] * h:+.2f} m): "
             f"the offset may be larger than --search-m {search_m:g} m"
         )
-    c_m, c_0, c_p = cc[j - 1], cc[j], cc[j + 1]
+    if j in (0, lags.size - 1):  # weak and at the edge: no interior neighbours to refine with
+        c_m = c_p = c_0 = cc[j]
+    else:
+        c_m, c_0, c_p = cc[j - 1], cc[j], cc[j + 1]
     den = c_m - 2 * c_0 + c_p
     delta = 0.5 * (c_m - c_p) / den if den < 0 and np.isfinite(den) else 0.0
     delta = float(np.clip(delta, -0.5, 0.5))
