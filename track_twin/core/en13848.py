@@ -423,7 +423,7 @@ class Segment:
     complete: bool
 
 
-def segment_sd(x_m, d1_m, segment_m: float = 200.0) -> tuple[Segment, ...]:
+def segment_sd(x_m, d1_m, segment_m: float = 200.0, origin_m: float | None = None) -> tuple[Segment, ...]:
     """Standard deviation (population, about the segment mean) per consecutive segment.
 
     Parameters
@@ -433,14 +433,33 @@ def segment_sd(x_m, d1_m, segment_m: float = 200.0) -> tuple[Segment, ...]:
     d1_m : array_like, shape (n,)
         Band-filtered level, m.
     segment_m : float
-        Segment length, m; segments start at ``x_m[0]``.
+        Segment length, m.
+    origin_m : float, optional
+        Where the segment grid starts, m: segments are ``[origin + k·segment_m, origin +
+        (k+1)·segment_m)``, so surveys of one line over different stretches share their
+        segments (e.g. km 98.000-98.200 on the line's chainage).  A segment is ``complete``
+        when the data cover it to within one sample at both ends; its bounds are always the
+        nominal ones.  Default: segments start at ``x_m[0]`` and a trailing remainder ends
+        one spacing after its last sample.
     """
     x = np.asarray(x_m, dtype=float)
     d = np.asarray(d1_m, dtype=float)
     x0, x1 = x[0], x[-1]
     dx = (x1 - x0) / max(x.size - 1, 1)
-    n_full = int(math.floor((x1 - x0 + dx) / segment_m + 1e-9))
     out = []
+    if origin_m is not None:
+        o = float(origin_m)
+        idx = np.floor((x - o) / segment_m + 1e-9).astype(int)
+        for k in range(int(idx.min()), int(idx.max()) + 1):
+            sel = idx == k
+            if sel.sum() < 2:
+                continue
+            start = o + k * segment_m
+            end = start + segment_m
+            complete = bool(x0 <= start + dx * (1 + 1e-9) and x1 >= end - dx * (1 + 1e-9))
+            out.append(Segment(float(start), float(end), float(np.std(d[sel])), int(sel.sum()), complete))
+        return tuple(out)
+    n_full = int(math.floor((x1 - x0 + dx) / segment_m + 1e-9))
     idx = np.floor((x - x0) / segment_m + 1e-9).astype(int)
     for k in range(int(idx.max()) + 1):
         sel = idx == k
@@ -547,6 +566,7 @@ class QualityReport:
     x_m: np.ndarray = field(repr=False)
     d1_m: np.ndarray = field(repr=False)
     d2_m: np.ndarray = field(repr=False)
+    segments_d2: tuple[Segment, ...] = ()  # SD of D2 on the same segments as ``segments``
 
     @property
     def sd_per_segment_m(self) -> np.ndarray:
@@ -565,6 +585,7 @@ class QualityReport:
             "d2_max_m": self.d2_max_m,
             "sd_max_m": self.sd_max_m,
             "segments": [s.__dict__.copy() for s in self.segments],
+            "segments_d2": [s.__dict__.copy() for s in self.segments_d2],
             "defects": [d.__dict__.copy() for d in self.defects],
             "notes": list(self.notes),
             "filter": self.filter,
@@ -584,6 +605,7 @@ def evaluate(
     speed_kmh: float = 300.0,
     *,
     table: LimitTable | None = None,
+    segment_origin_m: float | None = None,
 ) -> QualityReport:
     """EN 13848 quality of ``profile`` at line speed ``speed_kmh``.
 
@@ -597,6 +619,9 @@ def evaluate(
         Line speed, km/h: selects the row of the limit table.
     table : LimitTable, optional
         An already loaded limit table.
+    segment_origin_m : float, optional
+        Start of the segment grid of the SD, m, in the profile's x (see :func:`segment_sd`);
+        default: the first sample.
 
     Returns
     -------
@@ -621,7 +646,8 @@ def evaluate(
         notes.append(f"section ({prof.length_m:g} m) shorter than the longest D1 wavelength")
     a = np.abs(d1)
     k = int(np.argmax(a))
-    segments = segment_sd(prof.x_m, d1, cfg.segment_length)
+    segments = segment_sd(prof.x_m, d1, cfg.segment_length, segment_origin_m)
+    segments_d2 = segment_sd(prof.x_m, d2, cfg.segment_length, segment_origin_m)
     sd_max = max(s.sd_m for s in segments)
     if not all(s.complete for s in segments):
         notes.append(f"SD of a partial segment (shorter than {cfg.segment_length:g} m) included")
@@ -657,4 +683,5 @@ def evaluate(
         x_m=prof.x_m,
         d1_m=d1,
         d2_m=d2,
+        segments_d2=segments_d2,
     )

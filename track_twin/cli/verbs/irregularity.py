@@ -76,6 +76,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    help="longest gap interpolated, m (default 1)")
     a.add_argument("--limit-position", type=float, metavar="P",
                    help="where AL/IL sit inside the table's ranges: 0 lower end .. 1 upper end (default 0.5)")
+    # a survey CSV (track-twin survey import) is judged on the line's chainage instead
+    a.add_argument("--segment-origin-km", type=float, metavar="KM",
+                   help="survey CSV: chainage where the 200 m segments start, km (default: the "
+                   "survey's start rounded down to a multiple of 200 m)")
+    a.add_argument("--rail", nargs="+", choices=("left", "right", "mean"), metavar="RAIL",
+                   help="survey CSV: rails judged, any of left right mean (default mean)")
     add_config(a)
     add_json(a)
     add_plot(a)
@@ -183,6 +189,10 @@ def run_analyze(args: argparse.Namespace) -> int:
     table = args.psd_table or irr.get("psd_table_file")
     if args.psd_table is not None:
         name = "table"
+    if _is_survey_csv(args.file):
+        return _analyze_survey(args, quality)
+    if args.segment_origin_km is not None or args.rail:
+        raise InputError("--segment-origin-km and --rail apply to a survey CSV (track-twin survey import)")
     target = psd_model(name, table_file=table)
     profile, gaps = read_profile_csv(args.file, max_gap_m=quality.max_gap)
     report = evaluate(profile, quality, args.speed_kmh)
@@ -278,3 +288,28 @@ def _plot(path, profile, report, check, target) -> None:
     ax[2].legend(fontsize=8)
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _is_survey_csv(path: str) -> bool:
+    from ...field.survey import FORMAT_TAG
+
+    try:
+        with open(path, encoding="utf-8", errors="replace") as f:
+            head = f.read(4096)
+    except OSError:
+        return False  # read_profile_csv names the problem
+    return f"# format: {FORMAT_TAG}" in head
+
+
+def _analyze_survey(args: argparse.Namespace, quality) -> int:
+    """A survey CSV: D1 and D2 SD per 200 m segment of the line's chainage, per rail."""
+    from ...field.survey import read_survey_csv
+    from ...field.survey_quality import survey_quality
+
+    if args.plot:
+        raise InputError("--plot is for profile CSVs x_m,level_m; a survey CSV is reported as text or --json")
+    survey = read_survey_csv(args.file)
+    origin = None if args.segment_origin_km is None else args.segment_origin_km * 1000.0
+    q = survey_quality(survey, quality, args.speed_kmh, rails=tuple(args.rail or ("mean",)), origin_m=origin)
+    emit(args, {"file": args.file, **q.to_dict()}, [f"file {args.file}", *q.lines()])
+    return 0
