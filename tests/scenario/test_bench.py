@@ -21,3 +21,11 @@ def test_bench_quick_prints_every_case(capsys):
             assert entry["max_force_rel_diff"] < 1e-12
     assert out["train"]["wheels"] == 32
     assert out["prediction"]["iterations"] == 2 and out["prediction"]["load_cycles"] == 1e5
+
+
+def test_survey_import_register_case_recovers_the_offset():
+    from track_twin.scenario.bench import survey_import_register_case
+
+    out = survey_import_register_case(length_m=400.0)
+    assert abs(out["offset_found_m"] - out["offset_imposed_m"]) < 0.25
+    assert out["wall_time_s"] > 0 and len(out["import_s"]) == 2

@@ -27,14 +27,23 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(1)
 
 
-def _verb_modules():
+def _verb_modules(only: str | None = None):
     for info in sorted(pkgutil.iter_modules(_verbs_pkg.__path__), key=lambda i: i.name):
         if info.name.startswith("_"):
             continue
-        yield info.name.replace("_", "-"), importlib.import_module(f"{_verbs_pkg.__name__}.{info.name}")
+        name = info.name.replace("_", "-")
+        if only is not None and name != only:
+            continue
+        yield name, importlib.import_module(f"{_verbs_pkg.__name__}.{info.name}")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _verb_names() -> set[str]:
+    return {i.name.replace("_", "-") for i in pkgutil.iter_modules(_verbs_pkg.__path__) if not i.name.startswith("_")}
+
+
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The whole command line, or with ``only`` just that verb: a command imports only its
+    own verb module (the verbs' imports cost up to 0.3 s of start-up for every command)."""
     parser = _Parser(
         prog=PROG,
         description="Digital twin of a ballasted high-speed track section: vehicle/track "
@@ -42,7 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="verb", metavar="VERB", parser_class=_Parser)
-    for name, module in _verb_modules():
+    for name, module in _verb_modules(only):
         p = sub.add_parser(name, help=module.HELP, description=getattr(module, "DESCRIPTION", module.HELP))
         module.add_arguments(p)
         p.set_defaults(_run=module.run)
@@ -50,8 +59,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    words = sys.argv[1:] if argv is None else list(argv)
+    verb = words[0] if words and words[0] in _verb_names() else None
+    parser = build_parser(verb)
+    args = parser.parse_args(words)
     if not getattr(args, "_run", None):
         parser.print_help()
         return 1

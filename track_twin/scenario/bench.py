@@ -124,6 +124,7 @@ def run_benchmarks(quick: bool = False, repeat: int = 7) -> dict[str, Any]:
         "max_settlement_m": res.max_settlement_m,
         "load_cycles": res.load_cycles,
     }
+    out["survey_import_register"] = survey_import_register_case()
     if not quick:
         import os
 
@@ -142,3 +143,83 @@ def run_benchmarks(quick: bool = False, repeat: int = 7) -> dict[str, Any]:
             "passages": int(sum(r.passages for _, _, r in runs)),
         }
     return out
+
+
+#: The format of the exports written by :func:`survey_import_register_case` (GBK, Chinese
+#: header, km and metre columns, descending chainage, mm: the layout of
+#: ``config/survey_format.example.yaml``).
+_SURVEY_FORMAT = """encoding: gbk
+delimiter: whitespace
+header_rows: 2
+names_row: 2
+chainage: {km: 公里, m: 米}
+levels: {left: 左高低, right: 右高低}
+level_unit: mm
+level_sign: up
+missing: ["-9999"]
+"""
+
+
+def survey_import_register_case(length_m: float = 2000.0, step_m: float = 0.25,
+                                offset_m: float = 4.6) -> dict[str, Any]:
+    """Import two 2 km survey exports and register them, as three ``track-twin`` commands.
+
+    The exports are made-up inspection-car files of one synthetic track (German-low PSD,
+    1-120 m, 0.3 mm noise per rail), the second with its chainage ``offset_m`` short.  The
+    wall time counts everything a user waits for: three process start-ups, two imports of
+    8 001 rows and one registration.  Target: <= 2 s.  The CPU time of the three processes is
+    reported beside it: on a shared machine the wall time also counts the waits for a core.
+    """
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    from ..core.irregularity import synthesize_profile
+
+    truth = synthesize_profile("german_low", length_m + 200.0, 0.05, 11, (1.0, 120.0), x0_m=97_900.0)
+    rng = np.random.default_rng(11)
+    c = 98_000.0 + step_m * np.arange(int(round(length_m / step_m)) + 1)
+    with tempfile.TemporaryDirectory() as tmp:
+        d = Path(tmp)
+        (d / "format.yaml").write_text(_SURVEY_FORMAT, encoding="utf-8")
+        for name, off in (("a", 0.0), ("b", offset_m)):
+            lv = np.interp(c + off, truth.x_m, truth.level_m) * 1e3
+            rows = ["轨检车 高低", "公里 米 左高低 右高低"]
+            for x, zl, zr in zip(c[::-1], (lv + rng.normal(0, 0.3, c.size))[::-1], (lv + rng.normal(0, 0.3, c.size))[::-1]):
+                km = int(x // 1000)
+                rows.append(f"{km} {x - 1000 * km:.2f} {zl:.3f} {zr:.3f}")
+            (d / f"{name}.txt").write_bytes(("\n".join(rows) + "\n").encode("gbk"))
+        cmds = [[sys.executable, "-m", "track_twin", "survey", "import", f"{n}.txt", "--format", "format.yaml",
+                 "--out", f"{n}.csv"] for n in ("a", "b")]
+        cmds.append([sys.executable, "-m", "track_twin", "survey", "register", "a.csv", "b.csv", "--json"])
+        import resource
+
+        cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        times = []
+        for cmd in cmds:
+            t1 = time.perf_counter()
+            r = subprocess.run(cmd, cwd=d, capture_output=True, text=True)
+            times.append(time.perf_counter() - t1)
+            if r.returncode != 0:
+                raise RuntimeError(f"{' '.join(cmd[2:])} failed: {r.stderr.strip()}")
+        wall = time.perf_counter() - t0
+        cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        import json
+
+        reg = json.loads(r.stdout)
+    return {
+        "wall_time_s": wall,
+        "target_s": 2.0,
+        "ratio_to_target": wall / 2.0,
+        # CPU time of the three processes (user + system): what the wall time would be on an
+        # idle machine, less the waits for the disk
+        "cpu_time_s": (cpu1.ru_utime - cpu0.ru_utime) + (cpu1.ru_stime - cpu0.ru_stime),
+        "import_s": times[:2],
+        "register_s": times[2],
+        "samples_per_survey": int(c.size),
+        "offset_imposed_m": offset_m,
+        "offset_found_m": reg["offset_m"],
+        "correlation": reg["correlation"],
+    }
