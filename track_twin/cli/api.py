@@ -77,4 +77,22 @@ class Progress:
         self.stream.flush()
 
 
-__all__ = ["Progress", "add_config", "add_json", "add_plot", "config_of", "emit", "section", "to_json"]
+def add_measured(parser: argparse.ArgumentParser) -> None:
+    """Options choosing the window and band of a measured ``--irregularity`` profile."""
+    parser.add_argument("--rail", choices=("left", "right", "mean"), default=None,
+                        help="survey CSV: rail whose level is used (default: config's measured.rail, mean)")
+    parser.add_argument("--from-km", type=float, default=None, metavar="KM",
+                        help="chainage where the wheel run starts, km: a window of a profile longer than "
+                        "the track model (sets the track length and the wheel run; with --to-km)")
+    parser.add_argument("--to-km", type=float, default=None, metavar="KM",
+                        help="chainage where the wheel run ends, km")
+    parser.add_argument("--band-m", type=float, nargs=2, default=None, metavar=("MIN", "MAX"),
+                        help="band-pass the measured profile to MIN-MAX m wavelengths first (default: unfiltered)")
+
+
+def measured_kwargs(args: argparse.Namespace) -> dict[str, Any]:
+    """The :func:`add_measured` options as keyword arguments of ``build_scenario``."""
+    return {"rail": args.rail, "from_km": args.from_km, "to_km": args.to_km, "band_m": args.band_m}
+
+
+__all__ = ["Progress", "add_config", "add_measured", "measured_kwargs", "add_json", "add_plot", "config_of", "emit", "section", "to_json"]

@@ -24,7 +24,7 @@ from ..core.errors import ConfigError
 from ..core.integrator import IntegrationConfig
 from ..core.irregularity import IrregularityConfig, generate
 from ..core.passage import PassageConfig, PassageResult, run_passage
-from ..core.profile import Profile, read_profile_csv
+from ..core.profile import Profile
 from ..core.track import Track, TrackConfig
 from .presets import load_vehicle
 
@@ -45,6 +45,7 @@ class Scenario:
     profile: Profile | None
     profile_source: str
     notes: list[str] = field(default_factory=list)
+    section: Any = None  # track_twin.field.section.MeasuredSection of a measured profile
 
     @property
     def speed_kmh(self) -> float:
@@ -74,6 +75,7 @@ class Scenario:
             "hertz_coefficient_n_per_m1_5": self.hertz_coefficient,
             "irregularity": self.profile_source,
             "notes": list(self.notes),
+            "measured_section": None if self.section is None else self.section.to_dict(),
         }
 
 
@@ -88,6 +90,10 @@ def build_scenario(
     irregularity_csv: str | None = None,
     max_gap_m: float = 0.0,
     smooth: bool = False,
+    rail: str | None = None,
+    from_km: float | None = None,
+    to_km: float | None = None,
+    band_m=None,
 ) -> Scenario:
     """Build a scenario from a loaded config, command-line overrides winning.
 
@@ -102,7 +108,13 @@ def build_scenario(
     dt_s, elements_per_bay
         Time step (s) and rail elements per sleeper bay.
     irregularity_csv : str
-        Measured or generated profile (``x_m,level_m``, m, level positive up).
+        Measured or generated profile: an ``x_m,level_m`` CSV (m, level positive up) or a
+        survey CSV (``track-twin survey import``); the config's ``measured.file`` otherwise.
+    rail, from_km, to_km, band_m
+        Measured profile: the survey's rail, the window of chainage the wheels run over (km;
+        the track length and the wheel run are set from it) and a band-pass of the input
+        [shortest, longest] wavelength (m); the ``measured`` section otherwise (see
+        :mod:`track_twin.field.section`).
     max_gap_m : float
         Longest gap of missing levels (NaN) in the CSV that is interpolated (m); by default
         none is: a passage over guessed rail is refused unless asked for.
@@ -118,14 +130,34 @@ def build_scenario(
     integration = section(config, "integration", dt_s=dt_s)
     quality = section(config, "quality")
     model, CH = vehicle_with_contact(config, vehicle=vehicle, preset=preset)
-    track = Track(track_cfg)
     notes: list[str] = []
-    profile, source = None, "smooth"
-    if irregularity_csv is not None:
-        profile, gaps = read_profile_csv(irregularity_csv, max_gap_m=max_gap_m)
-        source = f"measured profile {irregularity_csv}"
-        notes.extend(f"{irregularity_csv}: {line}" for line in gaps.lines())
-    elif not smooth:
+    profile, source, measured = None, "smooth", None
+    meas = section(config, "measured", file=irregularity_csv, rail=rail, from_km=from_km, to_km=to_km,
+                   band_m=None if band_m is None else tuple(band_m))
+    if meas.file is None and (meas.from_km is not None or meas.band_m):
+        raise ConfigError("--from-km/--to-km and --band-m apply to a measured profile (--irregularity FILE)")
+    if meas.file is not None:  # a measured profile (command line or config) wins over `smooth`
+        from ..field.section import measured_section
+
+        measured = measured_section(
+            meas, max_gap_m=max_gap_m, track_length_m=track_cfg.length_m, start_x_m=passage.start_x_m,
+            end_x_m=passage.end_x_m, sleeper_spacing_m=track_cfg.sleeper_spacing_m,
+        )
+        profile = measured.profile
+        source = f"{measured.source}, {measured.band_text()}"
+        if measured.track_length_m is not None:
+            # the window sets the model length and the wheel run together
+            track_cfg = track_cfg.replace(length_m=measured.track_length_m)
+            passage = passage.replace(start_x_m=measured.start_x_m, end_x_m=measured.end_x_m)
+            inside = tuple(x for x in passage.monitor_x_m if x <= measured.track_length_m)
+            if inside != passage.monitor_x_m:
+                mid = round(0.5 * (measured.start_x_m + measured.end_x_m), 3)
+                passage = passage.replace(monitor_x_m=inside or (mid,))
+                notes.append(f"monitored sleeper(s) beyond the {measured.track_length_m:g} m model moved: "
+                             f"now x = {', '.join(f'{x:g}' for x in passage.monitor_x_m)} m")
+        notes[:0] = measured.notes
+    track = Track(track_cfg)
+    if measured is None and not smooth:
         irr_map = dict(PAPER_IRREGULARITY)
         irr_map["length"] = track_cfg.length_m
         irr_map["line_speed_kmh"] = passage.speed_m_s * 3.6
@@ -143,7 +175,7 @@ def build_scenario(
     return Scenario(
         track=track, vehicle=model, hertz_coefficient=CH, passage=passage,
         integration=integration, quality=quality, profile=profile, profile_source=source,
-        notes=notes,
+        notes=notes, section=measured,
     )
 
 

@@ -56,6 +56,7 @@ SECTIONS: dict[str, str] = {
     "quality": "track_twin.core.en13848:QualityConfig",
     "settlement": "track_twin.core.settlement:SettlementConfig",
     "prediction": "track_twin.core.predict:PredictionConfig",
+    "measured": "track_twin.field.section:MeasuredConfig",
 }
 
 

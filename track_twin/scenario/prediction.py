@@ -102,12 +102,18 @@ def build_prediction(
     law: str | None = None,
     irregularity_csv: str | None = None,
     max_gap_m: float = 0.0,
+    rail: str | None = None,
+    from_km: float | None = None,
+    to_km: float | None = None,
+    band_m=None,
 ) -> PredictionSetup:
     """Build the prediction of a config (command-line overrides winning).
 
     ``speed_kmh`` sets the speed of every traffic component; ``law`` the settlement law.
     The profile (generated from the ``irregularity`` section, or measured) is built once, with
-    the first component's scenario, and shared by all components.
+    the first component's scenario, and shared by all components; ``rail``, ``from_km``,
+    ``to_km`` and ``band_m`` choose the window of a measured profile and its band
+    (:func:`track_twin.scenario.assemble.build_scenario`).
     """
     config = dict(config or {})
     pred = section(config, "prediction")
@@ -118,7 +124,8 @@ def build_prediction(
     law_cfg = section(config, "settlement", law=law)
     first = pred.traffic[0]
     base = build_scenario(config, vehicle=first.vehicle, speed_kmh=first.speed_kmh,
-                          irregularity_csv=irregularity_csv, max_gap_m=max_gap_m)
+                          irregularity_csv=irregularity_csv, max_gap_m=max_gap_m, rail=rail,
+                          from_km=from_km, to_km=to_km, band_m=band_m)
     if base.profile is None:  # pragma: no cover - build_scenario always makes one here
         raise ValueError("the prediction needs a profile")
     scenarios = [base]

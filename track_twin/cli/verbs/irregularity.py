@@ -189,7 +189,9 @@ def run_analyze(args: argparse.Namespace) -> int:
     table = args.psd_table or irr.get("psd_table_file")
     if args.psd_table is not None:
         name = "table"
-    if _is_survey_csv(args.file):
+    from ...field.section import is_survey_csv
+
+    if is_survey_csv(args.file):
         return _analyze_survey(args, quality)
     if args.segment_origin_km is not None or args.rail:
         raise InputError("--segment-origin-km and --rail apply to a survey CSV (track-twin survey import)")
@@ -288,17 +290,6 @@ def _plot(path, profile, report, check, target) -> None:
     ax[2].legend(fontsize=8)
     fig.savefig(path, dpi=110)
     plt.close(fig)
-
-
-def _is_survey_csv(path: str) -> bool:
-    from ...field.survey import FORMAT_TAG
-
-    try:
-        with open(path, encoding="utf-8", errors="replace") as f:
-            head = f.read(4096)
-    except OSError:
-        return False  # read_profile_csv names the problem
-    return f"# format: {FORMAT_TAG}" in head
 
 
 def _analyze_survey(args: argparse.Namespace, quality) -> int:

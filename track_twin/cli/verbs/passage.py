@@ -7,7 +7,7 @@ import argparse
 import numpy as np
 
 from ...scenario.assemble import build_scenario
-from ..api import add_config, add_json, add_plot, config_of, emit
+from ..api import add_config, add_json, add_measured, add_plot, config_of, emit, measured_kwargs
 
 HELP = "simulate one passage of a vehicle over the track (HHT-alpha, Hertz contact)"
 DESCRIPTION = (
@@ -27,7 +27,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--speed-kmh", type=float, default=None, metavar="V", help="speed (km/h; default 360)")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--irregularity", metavar="FILE.csv",
-                     help="rail-top profile, columns x_m,level_m (m, level positive up)")
+                     help="rail-top profile, columns x_m,level_m (m, level positive up), or a survey "
+                     "CSV (track-twin survey import)")
     src.add_argument("--generated", action="store_true",
                      help="use the generated profile of the config's `irregularity` section "
                      "(default: German low PSD, 3-25 m, scaled to the intervention limit)")
@@ -39,6 +40,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-gap-m", type=float, default=0.0, metavar="M",
                    help="interpolate gaps of missing levels (NaN) up to M metres in --irregularity "
                    "(default 0: a profile with gaps is refused)")
+    add_measured(p)
     add_config(p)
     add_json(p)
     add_plot(p)
@@ -51,6 +53,7 @@ def run(args: argparse.Namespace) -> int:
         config, vehicle=args.vehicle, preset=args.preset, speed_kmh=args.speed_kmh,
         dt_s=args.dt, elements_per_bay=args.elements_per_bay,
         irregularity_csv=args.irregularity, max_gap_m=args.max_gap_m, smooth=smooth and args.irregularity is None,
+        **measured_kwargs(args),
     )
     result = scenario.run(backend=args.backend)
     out = {**result.summary(), "scenario": scenario.describe()}
@@ -68,6 +71,8 @@ def run(args: argparse.Namespace) -> int:
         f"  solve {s['wall_time_s']:.3f} s ({s['backend']} loop)",
     ]
     lines += [f"  note: {n}" for n in scenario.notes]
+    if scenario.section is not None:
+        out["input_band_m"] = list(scenario.section.band_m) or None
     if args.plot:
         _plot(result, scenario, args.plot)
         out["plot"] = args.plot

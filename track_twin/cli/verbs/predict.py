@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 
 from ...scenario.prediction import build_prediction
-from ..api import Progress, add_config, add_json, config_of, emit
+from ..api import Progress, add_config, add_json, add_measured, config_of, emit, measured_kwargs
 
 HELP = "predict ballast settlement and track quality over load cycles (offline, no ROS)"
 DESCRIPTION = (
@@ -25,7 +25,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--law", default=None, metavar="NAME",
                    help="settlement law (guerin, shenton, sato; default: the config's, guerin)")
     p.add_argument("--irregularity", metavar="FILE.csv",
-                   help="initial rail-top profile x_m,level_m (m, up); default: generated")
+                   help="initial rail-top profile x_m,level_m (m, up) or a survey CSV; default: generated")
     p.add_argument("--speeds-kmh", type=float, nargs="+", metavar="V",
                    help="several predictions, one per speed (km/h): the paper's Figs. 20-21")
     p.add_argument("--realisations", type=int, default=1, metavar="K",
@@ -39,6 +39,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-gap-m", type=float, default=0.0, metavar="M",
                    help="interpolate gaps of missing levels (NaN) up to M metres in --irregularity "
                    "(default 0: a profile with gaps is refused)")
+    add_measured(p)
     add_config(p)
     add_json(p)
 
@@ -48,7 +49,8 @@ def run(args: argparse.Namespace) -> int:
     if args.speeds_kmh:
         return _run_many(args, config)
     setup = build_prediction(config, speed_kmh=args.speed_kmh, law=args.law,
-                             irregularity_csv=args.irregularity, max_gap_m=args.max_gap_m)
+                             irregularity_csv=args.irregularity, max_gap_m=args.max_gap_m,
+                             **measured_kwargs(args))
     cfg = setup.config
     bar = Progress(int(cfg.n_max), "predict: load cycles", enabled=not args.quiet)
     t0 = time.perf_counter()
@@ -77,6 +79,9 @@ def run(args: argparse.Namespace) -> int:
         lines.append(f"  D1 {level:<12} limit {val * 1e3:.1f} mm: {when}")
     if lim.get("note"):
         lines.append(f"  note: {lim['note']}")
+    if setup.base.section is not None:
+        lines.append(f"  initial profile: {setup.base.profile_source}")
+        lines += [f"  note: {n}" for n in setup.base.notes if n != lim.get("note")]
     if args.out:
         from ...scenario.outputs import write_outputs
 
