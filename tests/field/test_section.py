@@ -114,3 +114,14 @@ def test_cli_passage_says_what_it_did(survey_csv, tmp_path):
     r = subprocess.run([sys.executable, "-m", "track_twin", "passage", "--irregularity", str(survey_csv)],
                        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
     assert r.returncode == 1 and r.stderr.count("\n") == 1 and "--from-km/--to-km" in r.stderr
+
+
+def test_a_gap_elsewhere_on_the_line_does_not_refuse_the_window(tmp_path):
+    c = 98_000.0 + 0.25 * np.arange(8001)
+    lv = 1e-3 * np.sin(2 * np.pi * c / 10.0)
+    lv[400:403] = np.nan  # km 98.100: a 1 m gap, far from the window
+    write_survey_csv(tmp_path / "g.csv", Survey(c, lv, None))
+    sc = build_scenario({}, irregularity_csv=str(tmp_path / "g.csv"), from_km=99.0, to_km=99.05)
+    assert np.isfinite(sc.profile.level_m).all()
+    with pytest.raises(InputError, match=r"gap of 1 m .* longer than max_gap_m = 0 m"):
+        build_scenario({}, irregularity_csv=str(tmp_path / "g.csv"), from_km=98.1, to_km=98.15)

@@ -99,6 +99,16 @@ def is_survey_csv(path: str | Path) -> bool:
     return f"# format: {FORMAT_TAG}" in head
 
 
+def _fits(path, c0: float, c1: float, track_length_m: float) -> None:
+    if c0 < -1e-9 or c1 > track_length_m + 1e-9:
+        raise InputError(
+            f"{path} covers km {c0 / 1000:.3f}-{c1 / 1000:.3f} ({c1 - c0:.1f} m), beyond the "
+            f"{track_length_m:g} m track model: choose the stretch the wheels run over with "
+            "--from-km/--to-km (or `measured.from_km`/`to_km`); the track length and the wheel "
+            "run are then set from it"
+        )
+
+
 def measured_section(
     cfg: MeasuredConfig,
     *,
@@ -131,8 +141,23 @@ def measured_section(
     if path is None:
         raise ConfigError("no measured profile given (--irregularity FILE or `measured.file`)")
     notes: list[str] = []
+    extent = None  # the whole file's chainage, m, when only part of it is read
     if is_survey_csv(path):
         survey = read_survey_csv(path)
+        extent = (survey.start_m, survey.end_m)
+        if cfg.from_km is None:
+            _fits(path, *extent, track_length_m)
+        else:
+            # only the stretch the model needs (and the band-pass's context) must be free of long
+            # gaps: a gap elsewhere on the line is no reason to refuse this window
+            ctx = 3.0 * max(cfg.band_m) if cfg.band_m else 0.0
+            a = max(survey.start_m, cfg.from_km * 1000.0 - start_x_m - ctx)
+            b = min(survey.end_m, cfg.to_km * 1000.0 + max(track_length_m - end_x_m, 0.0) + sleeper_spacing_m + ctx)
+            if b > a:
+                try:
+                    survey = survey.window(a, b)
+                except InputError:
+                    pass  # the window check below names the problem
         try:
             prof, gaps = survey.to_profile(cfg.rail, origin_m=0.0, max_gap_m=max_gap_m)
         except InputError as e:
@@ -150,20 +175,15 @@ def measured_section(
         prof = Profile(prof.x_m, band_filter(prof.level_m, prof.dx_m, band))
     c0, c1 = float(prof.x_m[0]), float(prof.x_m[-1])
     if cfg.from_km is None:
-        if c0 < -1e-9 or c1 > track_length_m + 1e-9:
-            raise InputError(
-                f"{path} covers km {c0 / 1000:.3f}-{c1 / 1000:.3f} ({c1 - c0:.1f} m), beyond the "
-                f"{track_length_m:g} m track model: choose the stretch the wheels run over with "
-                "--from-km/--to-km (or `measured.from_km`/`to_km`); the track length and the wheel "
-                "run are then set from it"
-            )
+        _fits(path, c0, c1, track_length_m)
         return MeasuredSection(prof, source, band, 0.0, None, None, None, None, None, notes)
+    e0, e1 = extent or (c0, c1)
     lo, hi = cfg.from_km * 1000.0, cfg.to_km * 1000.0
     tol = 1e-6 * max(1.0, abs(hi))
     if lo < c0 - tol or hi > c1 + tol:
         raise InputError(
-            f"window km {cfg.from_km:.3f}-{cfg.to_km:.3f} is not inside {path} (km {c0 / 1000:.3f}-"
-            f"{c1 / 1000:.3f}{', after the gaps at its ends were trimmed' if gaps.n_trimmed else ''})"
+            f"window km {cfg.from_km:.3f}-{cfg.to_km:.3f} is not inside {path} (km {e0 / 1000:.3f}-"
+            f"{e1 / 1000:.3f}{', after the gaps at its ends were trimmed' if gaps.n_trimmed else ''})"
         )
     lead = float(start_x_m)
     tail = max(float(track_length_m) - float(end_x_m), 0.0)
@@ -177,7 +197,7 @@ def measured_section(
     cut = Profile(x, prof.level_m[keep])
     covered = f"x = {x[0]:.1f}-{x[-1]:.1f} m"
     notes.append(
-        f"section km {cfg.from_km:.3f}-{cfg.to_km:.3f} of {path} (km {c0 / 1000:.3f}-{c1 / 1000:.3f}): "
+        f"section km {cfg.from_km:.3f}-{cfg.to_km:.3f} of {path} (km {e0 / 1000:.3f}-{e1 / 1000:.3f}): "
         f"track model {length:g} m, wheels run x = {lead:g}-{lead + hi - lo:g} m, x = chainage - "
         f"{origin:g} m, profile on {covered}"
     )

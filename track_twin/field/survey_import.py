@@ -268,7 +268,8 @@ class ImportReport:
                 out.append(f"{r} rail: {n} missing sample(s) (empty or NaN cells, and missing rows)")
         for g in self.filled_gaps:
             out.append(
-                f"rows missing between lines {g['line_before']} and {g['line_after']}: chainage jumps "
+                f"rows missing between lines {min(g['line_before'], g['line_after'])} and "
+                f"{max(g['line_before'], g['line_after'])}: chainage jumps "
                 f"{g['jump_m']:g} m at km {g['from_m'] / 1000:.4f}; {g['n_inserted']} sample(s) written as NaN"
             )
         return out
