@@ -27,9 +27,13 @@ __all__ = [
     "DISCOVERY_PROFILE",
     "GRAPH_KEYS",
     "DOMAIN_ID_MAX",
+    "DOMAIN_ID_LIMIT",
     "DOMAIN_ID_MIN",
     "ament_prefixes",
+    "domain_candidates",
     "node_defaults",
+    "normalize_namespace",
+    "parse_domain_id",
     "pick_domain_id",
     "ros_env",
 ]
@@ -52,6 +56,54 @@ def pick_domain_id(seed: int | None = None) -> int:
     """A domain id in ``[DOMAIN_ID_MIN, DOMAIN_ID_MAX]`` derived from ``seed`` (default: the pid)."""
     seed = os.getpid() if seed is None else int(seed)
     return DOMAIN_ID_MIN + seed % (DOMAIN_ID_MAX - DOMAIN_ID_MIN + 1)
+
+
+#: Largest ROS_DOMAIN_ID whose DDS ports fit the default port mapping (ROS 2 documents 0..232
+#: on Linux; above 101 they may collide with the ephemeral port range, hence the smaller pool
+#: for the automatic choice).
+DOMAIN_ID_LIMIT = 232
+
+
+def domain_candidates(seed: int | None = None, count: int = 8) -> list[int]:
+    """``count`` distinct domain ids of ``[DOMAIN_ID_MIN, DOMAIN_ID_MAX]`` to try in turn.
+
+    The first is :func:`pick_domain_id` of ``seed`` (default: the pid); the next ones follow with
+    a stride also derived from ``seed``, so two launchers that start on the same id rarely walk
+    the same way (the pool has 101 ids, a prime: any stride 1..100 visits all of them).
+    """
+    seed = os.getpid() if seed is None else int(seed)
+    size = DOMAIN_ID_MAX - DOMAIN_ID_MIN + 1
+    start = pick_domain_id(seed) - DOMAIN_ID_MIN
+    stride = 1 + (seed // size) % (size - 1)
+    return [DOMAIN_ID_MIN + (start + k * stride) % size for k in range(min(count, size))]
+
+
+def parse_domain_id(text: str | int, what: str = "ROS_DOMAIN_ID") -> int:
+    """A domain id from user input (``--domain-id``, ``ROS_DOMAIN_ID``): an integer in
+    ``0..DOMAIN_ID_LIMIT``; raises ``ValueError`` with a one-line reason otherwise."""
+    try:
+        value = int(str(text).strip())
+    except ValueError:
+        raise ValueError(f"{what} must be an integer 0..{DOMAIN_ID_LIMIT}, got {str(text)[:40]!r}") from None
+    if not 0 <= value <= DOMAIN_ID_LIMIT:
+        raise ValueError(f"{what} must be an integer 0..{DOMAIN_ID_LIMIT}, got {value}")
+    return value
+
+
+def normalize_namespace(text: str) -> str:
+    """A ROS namespace as the launcher uses it: ``""``/``"/"`` -> ``"/"``, else absolute
+    (``section_a`` -> ``/section_a``), each token ``[A-Za-z_][A-Za-z0-9_]*``; raises
+    ``ValueError`` with a one-line reason otherwise."""
+    s = (text or "").strip()
+    if s in ("", "/"):
+        return "/"
+    tokens = s.strip("/").split("/")
+    for t in tokens:
+        if not t or not (t[0].isascii() and (t[0].isalpha() or t[0] == "_")) or not all(
+                c.isascii() and (c.isalnum() or c == "_") for c in t):
+            raise ValueError(f"namespace must be /name[/name...] with names of letters, digits and _ "
+                             f"(not starting with a digit), got {text[:60]!r}")
+    return "/" + "/".join(tokens)
 
 
 def ament_prefixes(env: Mapping[str, str] | None = None) -> list[str]:

@@ -3,6 +3,7 @@
 Every process gets ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, a ``ROS_DOMAIN_ID`` of its own
 test (never the user's), ``AMENT_PREFIX_PATH`` with this prefix and ``ROS_LOG_DIR`` under
 ``tmp_path``; every child still alive at the end is killed (its whole process group).
+``cpu_hog`` loads the machine for the tests whose promises must hold under load.
 """
 
 from __future__ import annotations
@@ -106,3 +107,27 @@ def ros_context(tmp_path, monkeypatch):
         yield ctx
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+#: Busy processes of ``cpu_hog``: one per core of the 2-core machines the twin is tested on.
+HOGS = 2
+#: Longest life of a hog, even if the fixture's teardown never runs (a killed pytest).
+HOG_LIFE_S = 180
+
+
+@pytest.fixture
+def cpu_hog():
+    """Load the machine: ``HOGS`` busy Python processes for the test's duration (each ends by
+    itself after ``HOG_LIFE_S``; killed at teardown)."""
+    code = f"import time\nend = time.monotonic() + {HOG_LIFE_S}\nwhile time.monotonic() < end:\n    pass\n"
+    hogs = [subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL, start_new_session=True) for _ in range(HOGS)]
+    try:
+        yield hogs
+    finally:
+        for h in hogs:
+            try:
+                os.killpg(h.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            h.wait(timeout=5)

@@ -340,12 +340,14 @@ def test_launcher_reports_a_node_that_refuses_its_parameters(launch, ros_procs, 
     assert "parameter `trend_window` must be >= 2" in err  # the node's own line, in the tail
 
 
-def test_ctrl_c_stops_cleanly(launch, ros_procs, tmp_path):
+def test_ctrl_c_stops_cleanly(launch, ros_procs, tmp_path, cpu_hog):
+    """Ctrl-C: exit 130 within 5 s, every child gone, the bag closed — on a loaded machine
+    (``cpu_hog``: two busy processes on the two cores)."""
     cfg = _write_config(tmp_path / "long.yaml", {"prediction": {"y_max": 0.05, "n_max": 2.0e6}})
     bag = tmp_path / "bags" / "interrupted"
     p, out = launch(cfg, bag)
-    pids = _pids(out / "logs")
     _wait_stderr(ros_procs, p, "iteration 1:", timeout=90)
+    pids = _pids(out / "logs")
     t0 = time.monotonic()
     p.send_signal(signal.SIGINT)  # what Ctrl-C in the terminal sends the launcher
     assert p.wait(timeout=10) == 130

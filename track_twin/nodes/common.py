@@ -8,11 +8,19 @@
   exit code 1; Ctrl-C / SIGTERM (rclpy's handlers) / external shutdown end the node cleanly with 0.
 * :func:`wait_matched` holds a publication until enough subscriptions are matched (the launcher
   asks for it on volatile topics, so that the recorder and the next node miss nothing).
+* Run id: a node started by the launcher gets the read-only parameter ``run_id``; every message
+  it stamps carries it in ``header.frame_id`` (``<run_id>/track``, a prefixed frame as in
+  multi-robot graphs; plain ``track`` without a run id), and :func:`same_run` makes it ignore
+  what another run publishes on the same names.  The message definitions are unchanged.
+* :func:`bind_to_launcher`: a node started by the launcher dies with it (``PR_SET_PDEATHSIG``).
 """
 
 from __future__ import annotations
 
 import array
+import os
+import signal
+import sys
 import time
 from typing import Any, Callable, Mapping
 
@@ -22,9 +30,83 @@ from ..core.errors import InputError, TrackTwinError
 from ..ros_env import node_defaults
 from .topics import qos_profile, spec
 
-__all__ = ["float64_array", "load_setup", "level_on_grid", "node_main", "publisher_qos", "stamp_plus", "time_msg", "wait_matched"]
+__all__ = ["LAUNCHER_PID_ENV", "bind_to_launcher", "float64_array", "frame_id", "load_setup", "level_on_grid",
+           "node_main", "publisher_qos", "run_id_of", "run_id_of_frame", "same_run", "stamp_plus", "time_msg",
+           "wait_matched"]
 
 FRAME_ID = "track"
+#: Environment variable through which the launcher gives its pid to the processes it starts.
+LAUNCHER_PID_ENV = "TRACK_TWIN_LAUNCHER_PID"
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+
+
+def bind_to_launcher(env: Mapping[str, str] | None = None) -> bool:
+    """Die with the launcher that started this process (Linux ``PR_SET_PDEATHSIG`` = SIGTERM).
+
+    Only when ``TRACK_TWIN_LAUNCHER_PID`` is set (the launcher sets it).  SIGTERM is what rclpy
+    turns into a clean shutdown, so the recorder still closes its bag when the launcher is killed
+    with ``kill -9``.  If the launcher died before this call (between fork and here), the parent
+    is no longer that pid: exit at once.  Returns whether the binding is in place.
+    """
+    env = os.environ if env is None else env
+    pid = env.get(LAUNCHER_PID_ENV, "")
+    if not pid.isdigit() or not sys.platform.startswith("linux"):
+        return False
+    import ctypes
+
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0) != 0:
+        return False
+    if os.getppid() != int(pid):  # the launcher is gone already: do not start orphaned
+        os._exit(143)
+    return True
+
+
+def run_id_of(node: Any) -> str:
+    """The node's ``run_id`` parameter (read-only string, ``""`` = not started by a launcher);
+    declared on first use."""
+    cached = getattr(node, "_track_twin_run_id", None)
+    if cached is not None:
+        return cached
+    from rcl_interfaces.msg import ParameterDescriptor
+    from rclpy.parameter import Parameter
+
+    if node.has_parameter("run_id"):
+        value = node.get_parameter("run_id").value
+    else:
+        desc = ParameterDescriptor(name="run_id", type=Parameter.Type.STRING.value, read_only=True,
+                                   description="id of the launcher's run; messages of another run are ignored "
+                                   "('' = accept every message)")
+        value = node.declare_parameter("run_id", "", desc).value
+    value = str(value or "")
+    node._track_twin_run_id = value
+    return value
+
+
+def frame_id(run_id: str) -> str:
+    """``header.frame_id`` of a twin message of run ``run_id``: ``<run_id>/track`` (``track``)."""
+    return f"{run_id}/{FRAME_ID}" if run_id else FRAME_ID
+
+
+def run_id_of_frame(frame: str) -> str:
+    """The run id a ``header.frame_id`` carries (``""`` for plain ``track``)."""
+    return frame.rpartition("/")[0]
+
+
+def same_run(node: Any, msg: Any) -> bool:
+    """Whether ``msg`` (a twin message, with a header) belongs to ``node``'s run; a node without a
+    run id accepts everything.  An ignored message is logged (once per other run id)."""
+    mine = run_id_of(node)
+    if not mine:
+        return True
+    theirs = run_id_of_frame(str(msg.header.frame_id))
+    if theirs == mine:
+        return True
+    seen = node.__dict__.setdefault("_track_twin_foreign_runs", set())
+    if theirs not in seen:
+        seen.add(theirs)
+        node.get_logger().warning(f"ignoring messages of another run ({theirs or 'no run id'}; this run is {mine})")
+    return False
 
 
 def load_setup(config_file: str):
@@ -58,7 +140,7 @@ def header(node: Any, msg: Any, stamp: Any = None) -> Any:
     data does in ROS, so a bag lines them up whatever the processing time was.
     """
     msg.header.stamp = node.get_clock().now().to_msg() if stamp is None else stamp
-    msg.header.frame_id = FRAME_ID
+    msg.header.frame_id = frame_id(run_id_of(node))
     return msg
 
 
@@ -120,6 +202,7 @@ def node_main(factory: Callable[[], Any], name: str, args: list[str] | None = No
     from rclpy._rclpy_pybind11 import RCLError
     from rclpy.executors import ExternalShutdownException
 
+    bind_to_launcher()
     node_defaults()
     rclpy.init(args=args)
     node = None

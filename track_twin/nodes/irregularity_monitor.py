@@ -30,7 +30,7 @@ from ..core.errors import TrackTwinError
 from ..core.params import Config, param
 from ..core.predict import crossing_cycles
 from ..core.profile import Profile
-from .common import header, load_setup, node_main, publisher_qos
+from .common import header, load_setup, node_main, publisher_qos, same_run
 from .diagnostics import DiagnosticsPublisher, Level
 from .params import ConfigParameters
 
@@ -90,6 +90,8 @@ class IrregularityMonitorNode(Node):
         self.history: list[tuple[float, float]] = []  # (N, D1 max m) of the current run
 
     def _on_geometry(self, geo: Any) -> None:
+        if not same_run(self, geo):
+            return
         p = self._params.config
         speed = p.line_speed_kmh or self.setup.line_speed_kmh
         try:

@@ -36,20 +36,21 @@ _REASONS = {"y_max": STOP_Y_MAX, "n_max": STOP_N_MAX, "max_iterations": STOP_ITE
 class BagRun:
     """The decoded twin messages of one run, by iteration."""
 
-    def __init__(self, bag: str | Path):
+    def __init__(self, bag: str | Path, namespace: str = "/"):
+        ns = "" if namespace in ("", "/") else "/" + namespace.strip("/")
         with BagReader(bag) as r:
             self.counts = {name: t.message_count for name, t in r.topics.items()}
-            self.geometry = {m.iteration: m for m in self._decoded(r, "/track/geometry")}
-            self.settlement = {m.iteration: m for m in self._decoded(r, "/track/settlement")}
-            self.quality = {m.iteration: m for m in self._decoded(r, "/track/quality")}
+            self.geometry = {m.iteration: m for m in self._decoded(r, f"{ns}/track/geometry")}
+            self.settlement = {m.iteration: m for m in self._decoded(r, f"{ns}/track/settlement")}
+            self.quality = {m.iteration: m for m in self._decoded(r, f"{ns}/track/quality")}
             self.responses: dict[int, dict[int, Any]] = {}
-            for m in self._decoded(r, "/track/response"):
+            for m in self._decoded(r, f"{ns}/track/response"):
                 self.responses.setdefault(m.iteration, {})[m.component] = m
             self.passages: dict[int, dict[int, Any]] = {}
-            for m in self._decoded(r, "/train/passage"):
+            for m in self._decoded(r, f"{ns}/train/passage"):
                 self.passages.setdefault(m.iteration, {})[m.component] = m
         if not self.geometry:
-            raise InputError(f"{bag}: no track/geometry recorded")
+            raise InputError(f"{bag}: no {ns}/track/geometry recorded")
 
     @staticmethod
     def _decoded(reader: BagReader, topic: str):
@@ -116,6 +117,6 @@ class BagRun:
         )
 
 
-def read_run(bag: str | Path) -> BagRun:
-    """Decode the twin's messages of a recorded run."""
-    return BagRun(bag)
+def read_run(bag: str | Path, namespace: str = "/") -> BagRun:
+    """Decode the twin's messages of a recorded run (of the graph in ``namespace``)."""
+    return BagRun(bag, namespace)

@@ -34,7 +34,7 @@ from ..core.errors import ConfigError, InputError
 from ..core.params import Config, param
 from ..core.predict import STOP_ITERATIONS, STOP_N_MAX, STOP_Y_MAX, SettlementAccumulator
 from ..core.settlement import SettlementState as CoreState
-from .common import float64_array, header, load_setup, node_main, publisher_qos, time_msg
+from .common import float64_array, header, load_setup, node_main, publisher_qos, same_run, time_msg
 from .diagnostics import DiagnosticsPublisher, Level
 from .params import ConfigParameters
 
@@ -120,6 +120,8 @@ class SettlementAccumulatorNode(Node):
         self._report(Level.OK, "running")
 
     def _on_response(self, msg: Any) -> None:
+        if not same_run(self, msg):
+            return
         try:
             self._accept(msg)
         except InputError as exc:

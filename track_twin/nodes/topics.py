@@ -1,7 +1,9 @@
 """The twin's topics: one table of name, message type and QoS, used by every node and the recorder.
 
-Names are relative (resolved in the node's namespace) except the ROS-wide ``/diagnostics`` and
-``/clock``.  State that a late joiner needs (the geometry, the settlement, the quality) is
+Names are relative (resolved in the node's namespace), ``diagnostics`` included (``/diagnostics``
+in the default graph; per section in a namespace, see :mod:`track_twin.nodes.diagnostics`), except
+``/clock``, which ``use_sim_time`` reads under that absolute name (the launcher remaps it per
+namespace).  State that a late joiner needs (the geometry, the settlement, the quality) is
 latched: reliable + transient-local, depth 1.  The live vehicle state is best-effort.
 """
 
@@ -41,8 +43,8 @@ TOPICS: tuple[TopicSpec, ...] = (
               "EN 13848 quality, limits and predicted cycles to them; by irregularity_monitor"),
     TopicSpec("vehicle/state", "track_twin_msgs/msg/VehicleState", "best_effort", "volatile", 10,
               "decimated live vehicle state for plots; by train_passage"),
-    TopicSpec("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "reliable", "volatile", 10,
-              "OK/WARN/ERROR/STALE per node task; by every node"),
+    TopicSpec("diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "reliable", "volatile", 10,
+              "OK/WARN/ERROR/STALE per node task, and a heartbeat per node every diagnostics_period_s; by every node"),
     TopicSpec("/clock", "rosgraph_msgs/msg/Clock", "reliable", "volatile", 10,
               "service time of the section (N / traffic rate since N = 0) for use_sim_time; by "
               "settlement_accumulator with publish_clock (reliable, so the recorder keeps every tick; "

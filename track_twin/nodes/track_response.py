@@ -23,7 +23,7 @@ from rclpy.node import Node
 from ..core.errors import InputError, TrackTwinError
 from ..core.params import Config, param
 from ..core.passage import track_response
-from .common import header, node_main, publisher_qos, wait_matched
+from .common import header, node_main, publisher_qos, same_run, wait_matched
 from .diagnostics import DiagnosticsPublisher, Level
 from .params import ConfigParameters
 
@@ -79,6 +79,8 @@ class TrackResponseNode(Node):
         self._diag = DiagnosticsPublisher(self)
 
     def _on_passage(self, msg: Any) -> None:
+        if not same_run(self, msg):
+            return
         base = self.scenario
         try:
             x, F = forces_of(msg)

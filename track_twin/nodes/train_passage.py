@@ -19,7 +19,7 @@ from rclpy.node import Node
 
 from ..core.errors import TrackTwinError
 from ..core.params import Config, param
-from .common import float64_array, header, level_on_grid, load_setup, node_main, publisher_qos, stamp_plus, wait_matched
+from .common import float64_array, header, level_on_grid, load_setup, node_main, publisher_qos, same_run, stamp_plus, wait_matched
 from .diagnostics import DiagnosticsPublisher, Level
 from .params import ConfigParameters
 
@@ -55,7 +55,7 @@ class TrainPassageNode(Node):
         self.passages = 0
 
     def _on_geometry(self, geo: Any) -> None:
-        if geo.no_passage:
+        if geo.no_passage or not same_run(self, geo):
             return
         try:
             level = level_on_grid(geo.x_m, geo.level_m, self.setup.grid_x_m)

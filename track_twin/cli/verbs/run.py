@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
+import signal
 import sys
 import threading
 import time
@@ -17,9 +19,11 @@ HELP = "run the scenario through the ROS 2 graph (4 nodes + recorder), bag + rep
 DESCRIPTION = (
     "Start the four twin nodes (settlement_accumulator, train_passage, track_response, "
     "irregularity_monitor) and the recorder, each its own process (localhost discovery, a fresh "
-    "ROS_DOMAIN_ID unless set), wait until the graph is connected, run the settlement loop across "
-    "them to its end, stop everything, and write the report (figures, JSON, CSV) beside the bag. "
-    "Exit 0 on success; 1 with the node's name and the tail of its output if one fails; 130 on Ctrl-C."
+    "free ROS_DOMAIN_ID unless one is given, optionally under a namespace), wait until the graph is "
+    "connected, run the settlement loop across them to its end, stop everything, and write the report "
+    "(figures, JSON, CSV) beside the bag. Exit 0 on success; 1 with the node's name and the tail of its "
+    "output if one fails or stops answering; 130 on Ctrl-C (SIGINT), 143 on SIGTERM, 129 on SIGHUP, "
+    "everything stopped and the bag closed."
 )
 
 FIGURES = ("profile_evolution.png", "settlement_vs_cycles.png", "contact_force.png")
@@ -36,6 +40,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "N / prediction.traffic_rate (days since N = 0) and the nodes use_sim_time")
     parser.add_argument("--timeout", type=float, default=900.0, metavar="S",
                         help="give up when the loop has not finished after S seconds (default 900)")
+    parser.add_argument("--namespace", default="/", metavar="NS",
+                        help="run the graph under this ROS namespace (topics /NS/track/geometry, ...; "
+                        "two sections can share a domain in different namespaces)")
+    parser.add_argument("--domain-id", metavar="ID",
+                        help="ROS_DOMAIN_ID to run on (default: $ROS_DOMAIN_ID, else a free one is picked); "
+                        "refused if another twin runs there in the same namespace")
+    parser.add_argument("--allow-shared-domain", action="store_true",
+                        help="skip that check (the runs still ignore each other's messages by run id)")
+    parser.add_argument("--heartbeat-timeout", type=float, default=5.0, metavar="S",
+                        help="stop the run and name the node when a node's heartbeat on diagnostics has "
+                        "been silent for S seconds (default 5; nodes beat every diagnostics_period_s = 1 s)")
     add_json(parser)
 
 
@@ -60,13 +75,25 @@ def _import_report_modules() -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ...scenario.prediction import build_prediction
-    from ...ros_env import ros_env
+    from ...ros_env import normalize_namespace, parse_domain_id, ros_env
 
     t0 = time.monotonic()
     cfg = config_of(args)
     setup = build_prediction(cfg)  # validates the whole scenario before anything starts
-    if args.timeout <= 0:
+    if not (math.isfinite(args.timeout) and args.timeout > 0):
         raise ConfigError(f"`--timeout` must be > 0 s, got {args.timeout:g}")
+    if not (math.isfinite(args.heartbeat_timeout) and 2.0 <= args.heartbeat_timeout <= 3600.0):
+        raise ConfigError(f"`--heartbeat-timeout` must be >= 2 and <= 3600 s (two heartbeats), got {args.heartbeat_timeout:g}")
+    try:
+        namespace = normalize_namespace(args.namespace)
+        if args.domain_id is not None:
+            domain = parse_domain_id(args.domain_id, "`--domain-id`")
+        elif os.environ.get("ROS_DOMAIN_ID", "").strip():
+            domain = parse_domain_id(os.environ["ROS_DOMAIN_ID"], "ROS_DOMAIN_ID")
+        else:
+            domain = None
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
     if args.sim_time and not setup.config.traffic_rate:
         raise ConfigError("`--sim-time` needs prediction.traffic_rate (axles/day) in the config")
     name = time.strftime("run_%Y%m%d-%H%M%S")
@@ -83,7 +110,8 @@ def run(args: argparse.Namespace) -> int:
 
     launcher = GraphLauncher(
         str(Path(args.config).resolve()) if args.config else None, bag, out / "logs", ros_env(),
-        params_file=params, timeout_s=args.timeout, sim_time=args.sim_time,
+        params_file=params, timeout_s=args.timeout, sim_time=args.sim_time, namespace=namespace,
+        domain_id=domain, allow_shared_domain=args.allow_shared_domain, heartbeat_timeout_s=args.heartbeat_timeout,
     )
     validate_s = time.monotonic() - t0
     importer = threading.Thread(target=_import_report_modules, name="report-imports", daemon=True)
@@ -91,14 +119,37 @@ def run(args: argparse.Namespace) -> int:
     outcome.timings["validate_s"] = validate_s
     if outcome.code != 0:
         return _failed(outcome, bag, out)
-    if importer.is_alive():
-        importer.join()
-    return _report(args, setup, outcome, bag, out)
+    # the bag is closed; a SIGTERM / SIGHUP while the report is written ends the command with
+    # 128 + its number, as during the run (Ctrl-C: KeyboardInterrupt, 130)
+    previous = {sig: signal.signal(sig, _terminate) for sig in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        if importer.is_alive():
+            importer.join()
+        return _report(args, setup, outcome, bag, out)
+    except _Terminated as t:
+        sys.stderr.write(f"track-twin run: stopped by signal {t.signum} while writing the report; "
+                         f"the bag {bag} is complete\n")
+        return 128 + t.signum
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+class _Terminated(Exception):
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = int(signum)
+
+
+def _terminate(signum: int, frame: Any) -> None:
+    raise _Terminated(signum)
 
 
 def _failed(outcome: Any, bag: Path, out: Path) -> int:
     err = sys.stderr
     err.write(f"track-twin run: error: {outcome.reason}\n")
+    if not outcome.started:  # refused before anything ran (a busy domain): one line
+        return outcome.code
     if outcome.node is not None:
         err.write(f"--- last lines of {outcome.node}'s output ({out / 'logs' / (outcome.node + '.log')}) ---\n")
         err.write((outcome.tail or "(no output)") + "\n---\n")
@@ -116,7 +167,7 @@ def _report(args: argparse.Namespace, setup: Any, outcome: Any, bag: Path, out: 
     from ...nodes.run_report import read_run
     from ...scenario.outputs import write_outputs
 
-    rec = read_run(bag)
+    rec = read_run(bag, outcome.namespace)
     result = rec.result(setup)
     files = write_outputs(result, out)
     save(profile_evolution_figure(result), out / FIGURES[0])
@@ -132,6 +183,7 @@ def _report(args: argparse.Namespace, setup: Any, outcome: Any, bag: Path, out: 
     t["command_s"] = t["validate_s"] + t.get("total_s", 0.0) + t["report_s"]
     summary = {
         "bag": str(bag), "report": str(out), "figures": [str(out / f) for f in FIGURES],
+        "run_id": outcome.run_id, "domain_id": outcome.domain_id, "namespace": outcome.namespace,
         "outputs": {k: str(v) for k, v in files.items()},
         "load_cycles": result.load_cycles, "iterations": result.iterations, "passages": result.passages,
         "stop_reason": result.stop_reason, "max_settlement_m": result.max_settlement_m,
