@@ -2,7 +2,10 @@
 # The physics (track, vehicle, traffic, profile, settlement law, loop) is the scenario YAML named
 # by `config_file` ("" = the paper's case; config/paper.yaml spells it out); every node of one
 # graph must name the same file.  `track-twin run` passes config_file, autostart:=false and
-# wait_subscribers:=2 on the command line (those win over this file).
+# wait_subscribers:=2 on the command line (those win over this file), and run_id:=<the run's id>.
+# Every node (the recorder and the player too) also takes diagnostics_period_s: [s] period of its
+# heartbeat status on diagnostics, 1.0 by default, 0 = none (the launcher stops a run whose node
+# has been silent for --heartbeat-timeout, 5 s: keep the period well below it).
 settlement_accumulator:
   ros__parameters:
     config_file: ""
@@ -12,18 +15,21 @@ settlement_accumulator:
     delta_cycles: .nan         # [cycles] ΔN per iteration; NaN = prediction.delta_cycles
     publish_clock: false       # publish /clock = service time (N / traffic rate since N = 0), for use_sim_time
     traffic_rate: .nan         # [axles/day] rate of that clock; NaN = prediction.traffic_rate
+    diagnostics_period_s: 1.0  # [s] heartbeat on diagnostics; 0 = none
 train_passage:
   ros__parameters:
     config_file: ""
     vehicle_state_samples: 20  # vehicle/state messages per passage (decimated), 0 = none
     wait_subscribers: 0        # publish train/passage once this many subscriptions are matched
     wait_timeout_s: 10.0       # [s] longest such wait
+    diagnostics_period_s: 1.0  # [s] heartbeat on diagnostics; 0 = none
 track_response:
   ros__parameters:
     config_file: ""
     backend: auto              # auto | c | numpy
     wait_subscribers: 0
     wait_timeout_s: 10.0
+    diagnostics_period_s: 1.0
 irregularity_monitor:
   ros__parameters:
     config_file: ""
@@ -31,11 +37,13 @@ irregularity_monitor:
     traffic_rate: .nan         # [axles/day] for dates; NaN = prediction.traffic_rate
     start_date: ""             # date of N = 0 (YYYY-MM-DD); "" = prediction.start_date, else today
     trend_window: 2            # geometries in the least-squares D1 trend
+    diagnostics_period_s: 1.0  # [s] heartbeat on diagnostics; 0 = none
 recorder:
   ros__parameters:
     chunk_size: 1048576        # [B]
     flush_period_s: 1.0        # [s] what a kill -9 can lose at most
     compression: zstd          # zstd | lz4 | none
+    diagnostics_period_s: 1.0  # [s] heartbeat on diagnostics; 0 = none
 player:                        # replays a bag (python -m track_twin.nodes.player -p bag:=DIR)
   ros__parameters:
     rate: 1.0                  # recorded pace x rate; 0 = as fast as possible

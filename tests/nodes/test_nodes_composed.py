@@ -151,9 +151,10 @@ def test_params_file_names_every_declared_parameter():
     tables = {"settlement_accumulator": AccumulatorParams, "train_passage": PassageParams,
               "track_response": ResponseParams, "irregularity_monitor": MonitorParams}
     assert set(params) == {*tables, "recorder", "player"}
+    common = {"diagnostics_period_s"}  # declared by every node's DiagnosticsPublisher
     for node, cls in tables.items():
-        assert set(params[node]["ros__parameters"]) == {s.name for s in cls.param_table()}, node
-    assert set(params["recorder"]["ros__parameters"]) <= {s.name for s in RecorderConfig.param_table()}
+        assert set(params[node]["ros__parameters"]) == {s.name for s in cls.param_table()} | common, node
+    assert set(params["recorder"]["ros__parameters"]) <= {s.name for s in RecorderConfig.param_table()} | common
     assert set(params["player"]["ros__parameters"]) <= {s.name for s in PlayerConfig.param_table()}
 
 

@@ -65,3 +65,31 @@ def test_discovery_profile_loads_cleanly_in_fast_dds(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], env={**env, "FASTRTPS_DEFAULT_PROFILES_FILE": str(bad)},
                          capture_output=True, text=True, timeout=60)
     assert "XMLPARSER" in out.stdout + out.stderr
+
+
+def test_domain_candidates_distinct_in_range_and_seeded():
+    from track_twin.ros_env import domain_candidates
+
+    for seed in (0, 1, 100, 101, 4242, 99999):
+        c = domain_candidates(seed, count=8)
+        assert len(set(c)) == 8 and all(DOMAIN_ID_MIN <= d <= DOMAIN_ID_MAX for d in c)
+        assert c[0] == pick_domain_id(seed)
+    assert len(set(domain_candidates(7, count=500))) == 101  # the whole pool, each id once
+    # two launchers on the same first id (pids 101 apart) walk different ways
+    assert domain_candidates(5)[0] == domain_candidates(106)[0] and domain_candidates(5)[1] != domain_candidates(106)[1]
+
+
+def test_namespace_and_domain_id_parsing():
+    import pytest
+
+    from track_twin.ros_env import normalize_namespace, parse_domain_id
+
+    assert [normalize_namespace(s) for s in ("", "/", "section_a", "/section_a/", "/a/b_2")] == [
+        "/", "/", "/section_a", "/section_a", "/a/b_2"]
+    for bad in ("1abc", "/a b", "a//b", "/é", "a-b"):
+        with pytest.raises(ValueError, match="namespace must be"):
+            normalize_namespace(bad)
+    assert parse_domain_id("7") == 7 and parse_domain_id(" 232 ") == 232
+    for bad in ("-1", "233", "x", "1.5"):
+        with pytest.raises(ValueError, match=r"must be an integer 0\.\.232"):
+            parse_domain_id(bad, "`--domain-id`")

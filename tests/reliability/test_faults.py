@@ -250,3 +250,28 @@ def test_two_sections_side_by_side_on_one_domain(twin, ros_procs, tmp_path):
         frames, hardware = _run_ids_in(bag)
         assert frames == {run_id} and hardware == {run_id}
         assert ros_procs.env["ROS_DOMAIN_ID"] in ros_procs.output(p)[1]
+
+
+@pytest.mark.parametrize("args,message", [
+    (["--namespace", "1section"], "namespace must be /name[/name...]"),
+    (["--domain-id", "400"], "`--domain-id` must be an integer 0..232, got 400"),
+    (["--heartbeat-timeout", "1"], "`--heartbeat-timeout` must be >= 2 and <= 3600 s"),
+    (["--heartbeat-timeout", "nan"], "`--heartbeat-timeout` must be >= 2 and <= 3600 s"),
+    (["--timeout", "nan"], "`--timeout` must be > 0 s, got nan"),
+])
+def test_run_options_refused_in_one_line_before_anything_starts(tmp_path, capsys, monkeypatch, args, message):
+    from track_twin.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "--bag", str(tmp_path / "b"), *args]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("track-twin run: error: ") and message in err, err
+    assert not (tmp_path / "b").exists()
+
+
+def test_a_bad_user_domain_in_the_environment_is_refused(tmp_path, capsys, monkeypatch):
+    from track_twin.cli import main
+
+    monkeypatch.setenv("ROS_DOMAIN_ID", "seven")
+    assert main(["run", "--bag", str(tmp_path / "b")]) == 1
+    assert capsys.readouterr().err == "track-twin run: error: ROS_DOMAIN_ID must be an integer 0..232, got 'seven'\n"
