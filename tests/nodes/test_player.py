@@ -247,6 +247,20 @@ def _expected(offset_s=0.0, exclude=(), topics=None):
     return msgs, types
 
 
+def _latched_before(offset_s, exclude=()):
+    """The last message before ``offset_s`` of each transient-local topic of the sample."""
+    from track_twin.bag import BagReader
+
+    with BagReader(SAMPLE) as r:
+        start = r.start_ns + int(offset_s * S)
+        latched = [t for t, i in r.topics.items()
+                   if t not in exclude and choose_qos(t, i.offered_qos_profiles).durability == "transient_local"]
+        out = {}
+        for m in r.messages(latched, end_ns=start, reverse=True):
+            out.setdefault(m.topic, m)
+    return out
+
+
 def _player_statuses(probe: Probe) -> list[dict]:
     """The player's own ``player: playback`` statuses among the /diagnostics received."""
     out = []
@@ -275,6 +289,9 @@ def test_plays_every_selected_message_in_order_with_remap(ros_procs, probe):
     player = _player(ros_procs, f"start_offset_s:={OFFSET_S}", "exclude_topics:=[/vehicle/state]", "rate:=4.0",
                      "wait_subscribers:=1", remap=("/track/quality:=/replayed/quality",))
     want = defaultdict(list)
+    for topic, m in _latched_before(OFFSET_S, exclude={"/vehicle/state"}).items():
+        want[topic].append(_plain(m.decode()))  # the state at the start point comes first
+    assert set(want) == {"/track/geometry", "/track/settlement", "/track/quality"}
     for m in msgs:
         want[m.topic].append(_plain(m.decode()))
     n = len(msgs)

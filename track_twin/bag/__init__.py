@@ -12,18 +12,30 @@ and with readers nobody here wrote (``rosbags``, ``mcap-ros2-support``).
 """
 
 from .cdr import cdr_size, serialize
-from .errors import BagError, TruncatedBagError, UnknownTypeError
+from .errors import BagError, DamagedBagError, TruncatedBagError, UnknownTypeError
 from .reader import BagMessage, BagReader, TopicInfo, deserialize
-from .recover import RecoveryReport, recover_bag
 from .schema import message_definition, type_hash
 from .types import message_class, type_name_of
 from .writer import BagWriter
+
+
+
+def __getattr__(name: str):
+    # recover is imported on first use, so that `python -m track_twin.bag.recover` runs the
+    # module once (runpy warns when the package has imported it already)
+    if name in ("RecoveryReport", "recover_bag"):
+        from . import recover
+
+        return getattr(recover, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "BagError",
     "BagMessage",
     "BagReader",
     "BagWriter",
+    "DamagedBagError",
     "cdr_size",
     "serialize",
     "RecoveryReport",

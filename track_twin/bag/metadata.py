@@ -3,6 +3,16 @@
 The same mapping, under the root key ``rosbag2_bagfile_information``, is written to
 ``metadata.yaml`` and (without the root key) as the ``serialized_metadata`` of the ``rosbag2``
 metadata record inside the MCAP file, as rosbag2's MCAP storage plugin does.
+
+Version 9 (rosbag2 in Jazzy) conventions kept here:
+
+* ``topic_metadata.offered_qos_profiles`` is a YAML **sequence** of QoS maps (rosbag2 Jazzy
+  parses it as ``std::vector<Rosbag2QoS>`` for version >= 9 and fails on a string); the
+  channel metadata ``offered_qos_profiles`` inside the MCAP stays the YAML *text* of the same
+  sequence, as the MCAP storage plugin writes it.  Bags written before, with the text form in
+  ``metadata.yaml``, are still read (:func:`track_twin.bag.qos.parse_profiles` takes both).
+* ``custom_data`` is a map of strings to strings (rosbag2's ``unordered_map<string, string>``),
+  written as ``~`` (null) when empty, as rosbag2 writes it.
 """
 
 from __future__ import annotations
@@ -14,7 +24,7 @@ from typing import Any
 import yaml
 
 from .errors import BagError
-from .qos import dump_yaml
+from .qos import dump_yaml, parse_profiles, profile_sequence
 
 __all__ = ["METADATA_FILE", "METADATA_VERSION", "TopicRecord", "bag_metadata", "read_metadata", "write_metadata"]
 
@@ -61,7 +71,7 @@ def bag_metadata(
                     "name": t.name,
                     "type": t.type,
                     "serialization_format": t.serialization_format,
-                    "offered_qos_profiles": t.offered_qos_profiles,
+                    "offered_qos_profiles": profile_sequence(t.offered_qos_profiles),
                     "type_description_hash": t.type_description_hash,
                 },
                 "message_count": int(t.message_count),
@@ -79,7 +89,8 @@ def bag_metadata(
                 "message_count": int(message_count),
             }
         ],
-        "custom_data": dict(custom_data or {}),
+        # rosbag2: map<string, string>, null when empty
+        "custom_data": {str(k): str(v) for k, v in custom_data.items()} if custom_data else None,
         "ros_distro": ros_distro,
     }
 

@@ -12,7 +12,7 @@ from typing import Any, Iterable, Mapping
 
 import yaml
 
-__all__ = ["INFINITE_NS", "profile", "from_rclpy", "profiles_yaml", "parse_profiles", "dump_yaml"]
+__all__ = ["INFINITE_NS", "profile", "from_rclpy", "profiles_yaml", "parse_profiles", "profile_sequence", "dump_yaml"]
 
 #: rclpy's infinite duration (``Duration.Infinite``), as rosbag2 writes it: 9223372036 s 854775807 ns.
 INFINITE_NS = 2**63 - 1
@@ -82,10 +82,14 @@ def from_rclpy(qos: Any) -> dict[str, Any]:
 
 
 class _NoAliasDumper(yaml.SafeDumper):
-    """SafeDumper that never writes ``&id001`` anchors for shared objects."""
+    """SafeDumper that never writes ``&id001`` anchors for shared objects, and null as ``~``
+    (as yaml-cpp, and so rosbag2, writes it)."""
 
     def ignore_aliases(self, data: Any) -> bool:  # noqa: D401 - PyYAML API
         return True
+
+
+_NoAliasDumper.add_representer(type(None), lambda d, _: d.represent_scalar("tag:yaml.org,2002:null", "~"))
 
 
 def dump_yaml(data: Any) -> str:
@@ -101,9 +105,28 @@ def profiles_yaml(profiles: Iterable[Mapping[str, Any]]) -> str:
     return dump_yaml(items).rstrip("\n")
 
 
-def parse_profiles(text: str) -> list[dict[str, Any]]:
-    """Profile dicts from an ``offered_qos_profiles`` text ("" -> no profiles)."""
-    if not text or not text.strip():
+def profile_sequence(value: Any) -> list[dict[str, Any]]:
+    """The version-9 ``offered_qos_profiles`` of ``metadata.yaml``: a list of profile maps with
+    rosbag2's keys in its order, from a list or from the text form (unparsable text -> [])."""
+    try:
+        items = parse_profiles(value)
+    except yaml.YAMLError:
         return []
-    data = yaml.safe_load(text)
-    return list(data) if isinstance(data, list) else []
+    return [{k: p[k] for k in _KEYS if k in p} for p in items]
+
+
+def parse_profiles(value: Any) -> list[dict[str, Any]]:
+    """Profile dicts from an ``offered_qos_profiles`` value, in either of its forms.
+
+    rosbag2 metadata version 9 stores a YAML sequence of profile maps (``value`` is then a
+    list); the per-channel MCAP metadata, and ``metadata.yaml`` of bags written before the
+    twin followed version 9, store the YAML *text* of that sequence.  ``""`` or ``None`` ->
+    no profiles.
+    """
+    if value is None:
+        return []
+    if isinstance(value, str):
+        if not value.strip():
+            return []
+        value = yaml.safe_load(value)
+    return [dict(p) for p in value if isinstance(p, Mapping)] if isinstance(value, list) else []

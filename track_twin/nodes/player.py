@@ -54,26 +54,52 @@ measured ``track/geometry`` to ``irregularity_monitor``.
   down with exit code 0.  Ctrl-C / SIGTERM stop it with 0.
 * **Diagnostics.** ``<node>: playback`` on ``/diagnostics`` every second (OK; values state =
   waiting / playing / finished, played, total, pass, rate, bag).
+* **Latched state before the start.** With ``start_offset_s`` > 0 (and after a seek), the last
+  message before that point of every transient-local topic is published first
+  (``republish_latched``, on by default), so the section's geometry, settlement and quality
+  at the start point reach the subscribers as a recorded run would have left them.
+* **Pause, resume, step, seek.** Services ``~/pause``, ``~/resume``, ``~/toggle_paused`` and
+  ``~/play_next`` (``std_srvs/srv/Trigger``; ``play_next`` publishes the next message while
+  paused); seek by setting the parameter ``seek_to_s`` (log time after the bag's start [s],
+  inside the played window; through the node's standard ``~/set_parameters`` service, as
+  ``ros2 param set /player seek_to_s 12.5`` does).  A pause keeps the schedule: on resume the
+  remaining messages keep their spacing.  ``start_paused`` waits for a resume before the first
+  message.  When stdin is a terminal, **space** toggles pause and **s** plays the next message
+  (the same methods as the services).
+* **Progress.** On a terminal (stdout), one line redrawn 4 times a second: state, log time
+  played of the window, messages, rate (``progress``).
+* **QoS overrides.** ``qos_profile_overrides_path`` names a YAML file in ``ros2 bag play``'s
+  format — a map of topic name to a QoS map with any of ``history``, ``depth``,
+  ``reliability``, ``durability``, ``deadline``, ``lifespan``, ``liveliness``,
+  ``liveliness_lease_duration`` ({sec, nsec}) and ``avoid_ros_namespace_conventions`` — whose
+  keys replace those the player would use for that topic (:func:`load_qos_overrides`).
+* **Damaged bags.** Every chunk is checked against its CRC when the bag is opened; a damaged
+  one stops the player with one line (how many messages, which log-time range) unless
+  ``skip_damaged`` is set, when the intact chunks are played and the loss is logged.
 * Bad input (no bag, truncated or damaged ``.mcap``, unknown topic, uninstalled type, no message
   in the window, a bad parameter) is one ``[FATAL]`` line naming it and exit code 1.
 
 The selected messages are read into memory at start (the twin's bags are a few MB).
 
-Run: ``python -m track_twin.nodes.player --ros-args -p bag:=bags/sample_prediction
+Run: ``player bags/sample_prediction --rate 2 --start-paused`` or, with parameters only,
+``python -m track_twin.nodes.player --ros-args -p bag:=bags/sample_prediction
 -p topics:=[/track/geometry,/train/passage] -p rate:=2.0 -r /track/geometry:=/measured/geometry``
+(``player --help`` lists both).
 """
 
 from __future__ import annotations
 
+import bisect
 import math
+import os
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Collection, Iterable, Iterator, Mapping, Sequence
 
 from rclpy.node import Node
 
-from ..bag import BagReader, message_class
+from ..bag import BagReader, DamagedBagError, message_class
 from ..bag.qos import parse_profiles
 from ..core.errors import ConfigError, InputError
 from ..core.params import Config, param
@@ -88,7 +114,10 @@ __all__ = [
     "Schedule",
     "Slot",
     "choose_qos",
+    "load_qos_overrides",
+    "apply_override",
     "main",
+    "progress_text",
     "make_schedule",
     "select_topics",
 ]
@@ -117,6 +146,12 @@ class PlayerConfig(Config):
     wait_subscribers: int = param(0, unit="-", doc="start once every played topic has this many matched subscriptions", ge=0, le=1000)
     wait_timeout_s: float = param(10.0, unit="s", doc="longest wait for wait_subscribers, and for acknowledgements", gt=0.0, le=3600.0)
     linger_s: float = param(0.0, unit="s", doc="stay this long after the end (latched state for late joiners)", ge=0.0, le=86400.0)
+    start_paused: bool = param(False, unit="-", doc="wait for ~/resume (or space) before the first message")
+    skip_damaged: bool = param(False, unit="-", doc="play the intact chunks of a bag with damaged ones (default: refuse)")
+    qos_profile_overrides_path: str = param("", unit="-", doc="YAML file of per-topic QoS overrides, ros2 bag play's format")
+    republish_latched: bool = param(True, unit="-", doc="publish each latched topic's last message before the start point")
+    progress: bool = param(True, unit="-", doc="progress line on stdout when it is a terminal")
+    keyboard: bool = param(True, unit="-", doc="space = pause/resume, s = play next, when stdin is a terminal")
 
     def validate(self) -> None:
         if not self.bag:
@@ -149,24 +184,145 @@ def select_topics(
 
 @dataclass(frozen=True)
 class QosChoice:
-    """A publisher's QoS (``rclpy``-free) and where it came from."""
+    """A publisher's QoS (``rclpy``-free) and where it came from.
 
-    reliability: str  # "reliable" | "best_effort"
-    durability: str  # "volatile" | "transient_local"
+    Policies are rosbag2's lower-case names; durations in ns, ``None`` = rmw's default."""
+
+    reliability: str  # "reliable" | "best_effort" | "system_default"
+    durability: str  # "volatile" | "transient_local" | "system_default"
     depth: int
-    source: str  # "bag" | "topic table" | "default"
+    source: str  # "bag" | "topic table" | "default" | "overrides file"
     note: str = ""  # why the bag's offer was not used, when it was not
+    history: str = "keep_last"  # "keep_last" | "keep_all" | "system_default"
+    deadline_ns: int | None = None
+    lifespan_ns: int | None = None
+    liveliness: str | None = None  # "automatic" | "manual_by_topic" | "system_default"
+    liveliness_lease_duration_ns: int | None = None
+    avoid_ros_namespace_conventions: bool = False
 
     def profile(self):
         """The ``rclpy.qos.QoSProfile``."""
-        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+        from rclpy.duration import Duration
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
-        return QoSProfile(
-            history=HistoryPolicy.KEEP_LAST,
-            depth=self.depth,
-            reliability=ReliabilityPolicy.RELIABLE if self.reliability == "reliable" else ReliabilityPolicy.BEST_EFFORT,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL if self.durability == "transient_local" else DurabilityPolicy.VOLATILE,
-        )
+        kw: dict[str, Any] = {
+            "history": HistoryPolicy[self.history.upper()],
+            "depth": self.depth,
+            "reliability": ReliabilityPolicy[self.reliability.upper()],
+            "durability": DurabilityPolicy[self.durability.upper()],
+            "avoid_ros_namespace_conventions": self.avoid_ros_namespace_conventions,
+        }
+        for name in ("deadline", "lifespan", "liveliness_lease_duration"):
+            ns = getattr(self, f"{name}_ns")
+            if ns is not None:
+                kw[name] = Duration(nanoseconds=ns)
+        if self.liveliness is not None:
+            kw["liveliness"] = LivelinessPolicy[self.liveliness.upper()]
+        return QoSProfile(**kw)
+
+
+#: What an overrides file may say, per key: the accepted names (ints are rmw's enum values).
+_POLICIES = {
+    "history": {"system_default": 0, "keep_last": 1, "keep_all": 2},
+    "reliability": {"system_default": 0, "reliable": 1, "best_effort": 2},
+    "durability": {"system_default": 0, "transient_local": 1, "volatile": 2},
+    "liveliness": {"system_default": 0, "automatic": 1, "manual_by_topic": 3},
+}
+_DURATIONS = ("deadline", "lifespan", "liveliness_lease_duration")
+_OVERRIDE_KEYS = (*_POLICIES, "depth", *_DURATIONS, "avoid_ros_namespace_conventions")
+
+
+def _policy_name(where: str, key: str, value: Any) -> str:
+    names = _POLICIES[key]
+    if isinstance(value, bool):
+        value = None
+    if isinstance(value, int):
+        for n, v in names.items():
+            if v == value:
+                return n
+    if isinstance(value, str) and value.strip().lower() in names:
+        return value.strip().lower()
+    raise InputError(f"{where}: `{key}` must be one of {', '.join(names)}, got {str(value)[:40]!r}")
+
+
+def _duration_ns(where: str, key: str, value: Any) -> int | None:
+    if not isinstance(value, Mapping) or set(value) - {"sec", "nsec"} or not all(
+        isinstance(value.get(k, 0), int) and not isinstance(value.get(k, 0), bool) and value.get(k, 0) >= 0
+        for k in ("sec", "nsec")
+    ):
+        raise InputError(f"{where}: `{key}` must be a map {{sec, nsec}} of integers >= 0, got {str(value)[:60]!r}")
+    ns = int(value.get("sec", 0)) * 1_000_000_000 + int(value.get("nsec", 0))
+    return None if ns == 0 else min(ns, 2**63 - 1)  # 0 s 0 ns: rmw's default, as rosbag2 reads it
+
+
+def load_qos_overrides(path: str) -> dict[str, dict[str, Any]]:
+    """Per-topic QoS overrides from a YAML file in ``ros2 bag play``'s format.
+
+    The file maps topic names to QoS maps; each map may hold any of ``history``, ``depth``,
+    ``reliability``, ``durability``, ``liveliness`` (rosbag2's lower-case names, or rmw's
+    integer values as older rosbag2 wrote them), ``deadline``, ``lifespan``,
+    ``liveliness_lease_duration`` (``{sec, nsec}``; 0/0 = rmw's default) and
+    ``avoid_ros_namespace_conventions``.  Returns ``{topic: {key: value}}`` with policies as
+    names and durations as ns (``*_ns`` keys).  Raises :class:`InputError` naming the file,
+    topic and key of anything else.
+    """
+    import yaml
+
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read((1 << 20) + 1)
+    except OSError as exc:
+        raise InputError(f"QoS overrides file {path}: {exc.strerror}") from None
+    if len(raw) > 1 << 20:
+        raise InputError(f"QoS overrides file {path} is larger than 1 MiB")
+    try:
+        data = yaml.load(raw.decode("utf-8"), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+    except UnicodeDecodeError:
+        raise InputError(f"QoS overrides file {path} is not UTF-8 text") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" (line {mark.line + 1})" if mark is not None else ""
+        raise InputError(f"QoS overrides file {path} is not valid YAML{where}") from None
+    if data is None:
+        return {}
+    if not isinstance(data, Mapping):
+        raise InputError(f"QoS overrides file {path} must map topic names to QoS maps")
+    out: dict[str, dict[str, Any]] = {}
+    for topic, qos in data.items():
+        where = f"{path}: topic {str(topic)[:80]}"
+        if not isinstance(topic, str) or not topic:
+            raise InputError(f"{path}: keys must be topic names, got {str(topic)[:40]!r}")
+        if not isinstance(qos, Mapping):
+            raise InputError(f"{where} must map to a QoS map (history, depth, reliability, ...)")
+        unknown = [str(k) for k in qos if k not in _OVERRIDE_KEYS]
+        if unknown:
+            raise InputError(f"{where}: unknown QoS key `{unknown[0][:40]}` (known: {', '.join(_OVERRIDE_KEYS)})")
+        o: dict[str, Any] = {}
+        for key, value in qos.items():
+            if key in _POLICIES:
+                o[key] = _policy_name(where, key, value)
+            elif key == "depth":
+                if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 1_000_000:
+                    raise InputError(f"{where}: `depth` must be an integer in [0, 1000000], got {str(value)[:40]!r}")
+                o["depth"] = int(value)
+            elif key in _DURATIONS:
+                o[f"{key}_ns"] = _duration_ns(where, key, value)
+            else:
+                if not isinstance(value, bool):
+                    raise InputError(f"{where}: `{key}` must be true or false, got {str(value)[:40]!r}")
+                o[key] = value
+        name = topic if topic.startswith("/") else "/" + topic
+        out[name] = o
+    return out
+
+
+def apply_override(choice: QosChoice, override: Mapping[str, Any]) -> QosChoice:
+    """``choice`` with the keys of one topic's override (from :func:`load_qos_overrides`)."""
+    changes = {k: v for k, v in override.items() if k in QosChoice.__dataclass_fields__}
+    new = replace(choice, **changes, source="overrides file", note="")
+    if new.history == "keep_last" and new.depth <= 0:
+        new = replace(new, depth=1)  # keep_last needs depth >= 1 (a depth 0 would be refused by rmw)
+    return new
 
 
 def _table_spec(topic: str):
@@ -256,16 +412,29 @@ class Schedule:
     def __len__(self) -> int:
         return len(self.slots)
 
-    def iter(self, loop: bool = False) -> Iterator[Due]:
-        """Every publication in order: one pass, or passes without end with ``loop``."""
-        k = 0
+    def iter(self, loop: bool = False, *, start: int = 0, pass_index: int = 0) -> Iterator[Due]:
+        """Every publication in order: one pass, or passes without end with ``loop``; from slot
+        ``start`` of pass ``pass_index`` (a seek), the due times as if played from the start."""
+        k, first = pass_index, start
         while True:
             base = k * self.pass_ns
-            for s in self.slots:
+            for s in self.slots[first:]:
                 yield Due(k, s, base + s.offset_ns)
-            k += 1
+            k, first = k + 1, 0
             if not loop or not self.slots:
                 return
+
+    def position_at(self, log_time_ns: int) -> int:
+        """Index of the first slot at or after ``log_time_ns`` (``len(self)`` if none)."""
+        return bisect.bisect_left([s.log_time_ns for s in self.slots], log_time_ns)
+
+    def play_ns_at(self, log_time_ns: int, pass_index: int = 0) -> int:
+        """Wall offset after the start of playback [ns] at which log time ``log_time_ns`` of
+        pass ``pass_index`` is reached (0 offset within a pass at rate 0)."""
+        base = pass_index * self.pass_ns
+        if self.rate == 0:
+            return base
+        return base + int(round(max(log_time_ns - self.window_start_ns, 0) / self.rate))
 
     def clock_ns(self, due: Due, now_ns: int) -> int:
         """The log time /clock shows at wall offset ``now_ns`` while ``due`` is the next
@@ -333,6 +502,15 @@ def make_schedule(
     return Schedule(tuple(slots), ws, we, float(rate))
 
 
+def progress_text(state: str, played_log_ns: int, span_ns: int, played: int, total: int, rate: float, pass_index: int = 0) -> str:
+    """The player's progress line: state, log time played of the window, messages, rate."""
+    pct = 100.0 * played_log_ns / span_ns if span_ns > 0 else (100.0 if played >= total else 0.0)
+    pace = "max" if rate == 0 else f"{rate:g}x"
+    loop = f", pass {pass_index + 1}" if pass_index else ""
+    return (f"[{state:<8}] {played_log_ns / 1e9:9.3f} / {span_ns / 1e9:.3f} s ({min(pct, 100.0):5.1f} %)"
+            f"  {played}/{total} messages  rate {pace}{loop}")
+
+
 # -- the node -------------------------------------------------------------------------------------
 class Player(Node):
     """Replays a bag (see the module docstring)."""
@@ -348,8 +526,15 @@ class Player(Node):
         cfg = self.config = self._params.config
         topics = self._string_array("topics", "topics to play, as named in the bag (default: all)")
         exclude = self._string_array("exclude_topics", "topics not to play")
+        overrides = load_qos_overrides(cfg.qos_profile_overrides_path) if cfg.qos_profile_overrides_path else {}
 
-        with BagReader(cfg.bag) as reader:
+        try:
+            reader = BagReader(cfg.bag, skip_damaged=cfg.skip_damaged)
+        except DamagedBagError as exc:
+            raise InputError(str(exc).replace("--skip-damaged", "--skip-damaged (-p skip_damaged:=true)")) from None
+        with reader:
+            for d in reader.damaged:
+                self.get_logger().warning(f"skipping 1 damaged chunk: {d.describe(reader.channel_topics)}")
             names = select_topics(reader.topics, topics, exclude, skip=(CLOCK_TOPIC,) if cfg.clock else ())
             if not names:
                 raise InputError(f"{cfg.bag}: no topic left to play (bag topics: {', '.join(reader.topics)})")
@@ -358,6 +543,7 @@ class Player(Node):
                 if not reader.topics[name].type:
                     raise InputError(f"{cfg.bag}: topic {name} has no schema, so its type is unknown")
                 classes[name] = message_class(reader.topics[name].type)
+            self._bag_start_ns = reader.start_ns
             window_start = reader.start_ns + int(round(cfg.start_offset_s * 1e9))
             window_end = None if cfg.duration_s is None else window_start + int(round(cfg.duration_s * 1e9))
             recorded = list(reader.messages(names, start_ns=window_start, end_ns=window_end))
@@ -365,7 +551,20 @@ class Player(Node):
                 [(m.topic, m.log_time_ns) for m in recorded], bag_start_ns=reader.start_ns, topics=names,
                 rate=cfg.rate, start_offset_s=cfg.start_offset_s, duration_s=cfg.duration_s,
             )
-            qos = {name: choose_qos(name, reader.topics[name].offered_qos_profiles) for name in self._schedule.topics}
+            qos = {name: choose_qos(name, reader.topics[name].offered_qos_profiles) for name in names}
+            for name, o in overrides.items():
+                if name in qos:
+                    qos[name] = apply_override(qos[name], o)
+                else:
+                    self.get_logger().warning(f"QoS override for {name}: not a played topic, ignored")
+            self._latched = [n for n in names if qos[n].durability == "transient_local"]
+            # the state at the start point: each latched topic's last message before it
+            self._preroll: dict[str, tuple[int, bytes]] = {}
+            if cfg.republish_latched and self._latched and cfg.start_offset_s > 0:
+                for m in reader.messages(self._latched, end_ns=window_start, reverse=True):
+                    self._preroll.setdefault(m.topic, (m.log_time_ns, bytes(m.data)))
+                    if len(self._preroll) == len(self._latched):
+                        break
             bag_span_s = reader.duration_ns / 1e9
         self._data = [bytes(m.data) for m in recorded]
 
@@ -373,6 +572,10 @@ class Player(Node):
         for name, choice in qos.items():
             if choice.note:
                 self.get_logger().warning(f"{name}: {choice.note}; publishing with the {choice.source}'s QoS")
+            if choice.source == "overrides file":
+                self.get_logger().info(
+                    f"{name}: QoS from the overrides file ({choice.reliability}, {choice.durability}, "
+                    f"{choice.history} {choice.depth})")
             self._pubs[name] = self.create_publisher(classes[name], name, choice.profile())
         self._reliable = {name for name, c in qos.items() if c.reliability == "reliable"}
         self._clock_pub = None
@@ -385,16 +588,29 @@ class Player(Node):
 
         self.state = "waiting"
         self.played = 0
+        self.republished = 0
         self._pass = 0
         self._last_clock_ns: int | None = None
         self._next_tick_ns = 0
         self._queue = self._schedule.iter(cfg.loop)
         self._next: Due | None = next(self._queue)
         self._t0_ns = 0
+        self._paused_at_ns = 0  # playback time [ns] at which a pause holds the schedule
+        self._paused = bool(cfg.start_paused)
+        self._log_pos_ns = self._schedule.window_start_ns  # log time reached so far
         self._wait_end = time.monotonic() + cfg.wait_timeout_s
         steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._steady = steady
         self._timer = self.create_timer(0.01, self._on_timer, clock=steady)
         self._diag_timer = self.create_timer(1.0, self._report, clock=steady)
+        self._make_controls()
+        self._progress_timer = None
+        if cfg.progress and sys.stdout.isatty():
+            self._progress_timer = self.create_timer(0.25, self._draw_progress, clock=steady)
+        self._keys = None
+        if cfg.keyboard and sys.stdin.isatty():
+            self._keys = _Keys()
+            self._keys_timer = self.create_timer(0.05, self._read_keys, clock=steady)
 
         s = self._schedule
         span = s.span_ns / 1e9
@@ -403,6 +619,7 @@ class Player(Node):
             f"playing {cfg.bag}: {len(s)} messages on {len(s.topics)} topics ({', '.join(s.topics)}), "
             f"{span:.3f} s of log time from {cfg.start_offset_s:g} s of {bag_span_s:.3f} s, {pace}"
             + ("; looping" if cfg.loop else "") + ("; publishing /clock" if cfg.clock else "")
+            + ("; paused until ~/resume" if cfg.start_paused else "")
         )
         if cfg.wait_subscribers:
             self.get_logger().info(f"waiting for {cfg.wait_subscribers} subscription(s) on each played topic")
@@ -422,6 +639,176 @@ class Player(Node):
             raise ConfigError(f"parameter `{name}` must be a list of topic names like [/a,/b]{got}") from None
         return list(value or [])
 
+    # -- controls: services, seek parameter, keys -------------------------------------------------
+    def _make_controls(self) -> None:
+        from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+        from std_srvs.srv import Trigger
+
+        def service(name, action):
+            def callback(request, response):
+                ok, message = action()
+                response.success, response.message = ok, message
+                return response
+
+            return self.create_service(Trigger, f"~/{name}", callback)
+
+        self._services = [
+            service("pause", self.pause), service("resume", self.resume),
+            service("toggle_paused", self.toggle_paused), service("play_next", self.play_next),
+        ]
+        desc = ParameterDescriptor(
+            name="seek_to_s", type=ParameterType.PARAMETER_DOUBLE, dynamic_typing=True,
+            description="set to seek: log time after the bag's first message [s], inside the played window "
+                        "(NaN = no seek yet)",
+        )
+        self.declare_parameter("seek_to_s", math.nan, desc)
+        self.add_on_set_parameters_callback(self._on_set_seek)
+        self.add_post_set_parameters_callback(self._on_post_set_seek)
+
+    def _seek_target(self, value: Any) -> int:
+        """Log time [ns since the epoch] of a ``seek_to_s`` value; InputError if outside the window."""
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise InputError(f"`seek_to_s` must be a finite number of seconds, got {value!r}")
+        s = self._schedule
+        t = self._bag_start_ns + int(round(float(value) * 1e9))
+        lo = (s.window_start_ns - self._bag_start_ns) / 1e9
+        hi = (s.slots[-1].log_time_ns - self._bag_start_ns) / 1e9
+        if not (s.window_start_ns <= t <= s.slots[-1].log_time_ns):
+            raise InputError(f"`seek_to_s` must be within the played window [{lo:.3f}, {hi:.3f}] s, got {value!r}")
+        if self.state in ("finished", "lingering"):
+            raise InputError("playback has finished; nothing to seek in")
+        return t
+
+    def _on_set_seek(self, params):
+        from rcl_interfaces.msg import SetParametersResult
+
+        for p in params:
+            if p.name == "seek_to_s":
+                try:
+                    self._seek_target(p.value)
+                except InputError as exc:
+                    return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _on_post_set_seek(self, params) -> None:
+        for p in params:
+            if p.name == "seek_to_s":
+                self.seek(self._seek_target(p.value))
+
+    def seek(self, log_time_ns: int) -> None:
+        """Continue playback at log time ``log_time_ns`` (within the window; paused stays paused).
+
+        The next message is the first at or after it, due as long after now as it is after the
+        seek point (at ``rate``); latched topics get their last message before the point first."""
+        s = self._schedule
+        k = self._next.pass_index if self._next is not None else self._pass
+        pos = s.position_at(log_time_ns)
+        self._queue = s.iter(self.config.loop, start=pos, pass_index=k)
+        self._next = next(self._queue, None)
+        play_ns = s.play_ns_at(log_time_ns, k)
+        if self._paused or self.state == "waiting":
+            self._paused_at_ns = play_ns
+            if self.state == "waiting":
+                self._t0_ns = 0
+        else:
+            self._t0_ns = time.monotonic_ns() - play_ns
+        self._log_pos_ns = log_time_ns
+        self._last_clock_ns = None
+        self._next_tick_ns = 0
+        if self.config.republish_latched and self.state != "waiting":
+            self._republish_before(pos)
+        elif self.config.republish_latched:
+            self._seek_pos_pending = pos
+        self.get_logger().info(f"seek to {(log_time_ns - self._bag_start_ns) / 1e9:.3f} s of log time")
+        self._arm(0)
+
+    def _republish_before(self, pos: int) -> None:
+        """Publish each latched topic's last message before slot ``pos`` (of the window, else
+        from before the window)."""
+        last: dict[str, tuple[int, bytes]] = {}
+        for slot in reversed(self._schedule.slots[:pos]):
+            if slot.topic in self._latched and slot.topic not in last:
+                last[slot.topic] = (slot.log_time_ns, self._data[slot.index])
+            if len(last) == len(self._latched):
+                break
+        for topic, item in self._preroll.items():
+            last.setdefault(topic, item)
+        for topic, (_, data) in sorted(last.items(), key=lambda kv: kv[1][0]):
+            self._pubs[topic].publish(data)
+            self.republished += 1
+        if last:
+            self.get_logger().info(
+                f"re-published the last message before the start point on {len(last)} latched topic(s): "
+                + ", ".join(sorted(last)))
+
+    def pause(self) -> tuple[bool, str]:
+        """Hold playback (service ``~/pause``)."""
+        if self._paused:
+            return False, "already paused"
+        if self.state in ("finished", "lingering"):
+            return False, "playback has finished"
+        self._paused = True
+        if self.state == "playing":
+            self._paused_at_ns = time.monotonic_ns() - self._t0_ns
+        self._report()
+        return True, f"paused after {self.played} messages"
+
+    def resume(self) -> tuple[bool, str]:
+        """Continue playback where it was held (service ``~/resume``)."""
+        if not self._paused:
+            return False, "not paused"
+        self._paused = False
+        if self.state == "playing":
+            self._t0_ns = time.monotonic_ns() - self._paused_at_ns
+        self._arm(0)
+        self._report()
+        return True, f"resumed after {self.played} messages"
+
+    def toggle_paused(self) -> tuple[bool, str]:
+        """Pause when playing, resume when paused (service ``~/toggle_paused``, key space)."""
+        return self.resume() if self._paused else self.pause()
+
+    def play_next(self) -> tuple[bool, str]:
+        """Publish the next message now while paused (service ``~/play_next``, key s)."""
+        if not self._paused or self.state != "playing":
+            return False, "play_next works while paused during playback"
+        if self._next is None:
+            return False, "no message left"
+        due = self._next
+        self._publish_due(due)
+        self._paused_at_ns = due.due_ns  # the schedule continues from this message on resume
+        if self._next is None:
+            self._paused = False  # nothing left: let the timer finish playback
+            self._arm(0)
+        return True, f"played message {self.played} ({due.slot.topic})"
+
+    def handle_key(self, key: str) -> str | None:
+        """What a key press does (space: toggle pause, s: play next); the service methods."""
+        if key == " ":
+            return self.toggle_paused()[1]
+        if key in ("s", "S"):
+            return self.play_next()[1]
+        return None
+
+    def _read_keys(self) -> None:
+        if self._keys is None:
+            return
+        for key in self._keys.read():
+            note = self.handle_key(key)
+            if note and self._progress_timer is None:
+                self.get_logger().info(note)
+
+    def _draw_progress(self) -> None:
+        s = self._schedule
+        state = "paused" if self._paused and self.state == "playing" else self.state
+        line = progress_text(state, self._log_pos_ns - s.window_start_ns, s.span_ns, self.played, len(s),
+                             self.config.rate, self._pass)
+        sys.stdout.write("\r" + line.ljust(79))
+        if self.state in ("finished", "lingering"):
+            sys.stdout.write("\n")
+            self._progress_timer.cancel()
+        sys.stdout.flush()
+
     # -- playback ---------------------------------------------------------------------------
     def _on_timer(self) -> None:
         try:
@@ -437,8 +824,16 @@ class Player(Node):
             if not self._subscribers_ready():
                 return
             self.state = "playing"
-            self._t0_ns = time.monotonic_ns()
+            if self.config.republish_latched:
+                self._republish_before(getattr(self, "_seek_pos_pending", 0))
+            if self._paused:
+                self._report()
+            else:
+                self._t0_ns = time.monotonic_ns() - self._paused_at_ns
         if self.state == "playing":
+            if self._paused:
+                self._arm(50_000_000)  # held: look again in 50 ms (a resume re-arms at once)
+                return
             self._play()
         elif self.state == "lingering" and time.monotonic() >= self._linger_end:
             self._stop()
@@ -455,23 +850,26 @@ class Player(Node):
         )
         return True
 
+    def _publish_due(self, due: Due) -> None:
+        if due.pass_index != self._pass:
+            self._pass, self._last_clock_ns = due.pass_index, None
+        if self._clock_pub is not None:
+            self._publish_clock(due.slot.log_time_ns)
+        self._pubs[due.slot.topic].publish(self._data[due.slot.index])
+        self.played += 1
+        self._log_pos_ns = due.slot.log_time_ns
+        self._next = next(self._queue, None)
+
     def _play(self) -> None:
         cfg, s = self.config, self._schedule
         now = time.monotonic_ns() - self._t0_ns
         budget_end = now + BUDGET_NS
         busy = False
-        while self._next is not None and self._next.due_ns <= now and self.context.ok():
+        while self._next is not None and self._next.due_ns <= now and self.context.ok() and not self._paused:
             if now > budget_end:
                 busy = True
                 break
-            due = self._next
-            if due.pass_index != self._pass:
-                self._pass, self._last_clock_ns = due.pass_index, None
-            if self._clock_pub is not None:
-                self._publish_clock(due.slot.log_time_ns)
-            self._pubs[due.slot.topic].publish(self._data[due.slot.index])
-            self.played += 1
-            self._next = next(self._queue, None)
+            self._publish_due(self._next)
             now = time.monotonic_ns() - self._t0_ns
         if not self.context.ok():
             return
@@ -510,6 +908,8 @@ class Player(Node):
         cfg = self.config
         self.state = "finished"
         self._timer.cancel()
+        if self._progress_timer is not None:
+            self._draw_progress()
         self._report()
         if not self._wait_acked([*(self._pubs[n] for n in self._reliable), self._diag.publisher], cfg.wait_timeout_s):
             self.get_logger().warning(f"not every reliable message was acknowledged within {cfg.wait_timeout_s:g} s")
@@ -530,22 +930,102 @@ class Player(Node):
     def _report(self) -> None:
         if not self.context.ok():
             return
+        state = "finished" if self.state == "lingering" else self.state
+        if state == "playing" and self._paused:
+            state = "paused"
         values = {
-            "state": "finished" if self.state == "lingering" else self.state,
+            "state": state,
             "played": self.played, "total": len(self._schedule), "pass": self._pass,
             "rate": self.config.rate, "bag": self.config.bag,
         }
         self._diag.report("playback", Level.OK, f"{values['state']}: {self.played} messages played", values)
 
     def destroy_node(self) -> None:
+        if getattr(self, "_keys", None) is not None:
+            self._keys.restore()
         if getattr(self, "state", "finished") in ("waiting", "playing"):
             # after SIGINT/SIGTERM the context is gone, and with it the logger's /rosout
             sys.stderr.write(f"[INFO] [{self.get_name()}]: stopped after {self.played} messages\n")
         super().destroy_node()
 
 
+class _Keys:
+    """Single key presses from a terminal stdin (cbreak mode, no echo), restored at the end."""
+
+    def __init__(self):
+        import atexit
+        import termios
+        import tty
+
+        self._fd = sys.stdin.fileno()
+        self._saved = termios.tcgetattr(self._fd)
+        tty.setcbreak(self._fd)
+        atexit.register(self.restore)
+
+    def read(self) -> str:
+        import select
+
+        out = ""
+        while select.select([self._fd], [], [], 0)[0]:
+            chunk = os.read(self._fd, 64)
+            if not chunk:
+                break
+            out += chunk.decode("utf-8", "replace")
+        return out
+
+    def restore(self) -> None:
+        import termios
+
+        if self._saved is not None:
+            termios.tcsetattr(self._fd, termios.TCSADRAIN, self._saved)
+            self._saved = None
+
+
+def _flags(parser) -> None:
+    parser.add_argument("bag", nargs="?", metavar="BAG", help="bag directory or .mcap file (parameter bag)")
+    parser.add_argument("--rate", type=float, help="speed factor on log time; 0 = as fast as possible")
+    parser.add_argument("--start-offset", type=float, metavar="S", help="start this far into the bag [s]")
+    parser.add_argument("--duration", type=float, metavar="S", help="play this much log time [s]")
+    parser.add_argument("--loop", action="store_true", default=None, help="play the window again and again")
+    parser.add_argument("--clock", action="store_true", default=None, help="publish /clock with the log time")
+    parser.add_argument("--topics", nargs="+", metavar="TOPIC", help="topics to play (default: all)")
+    parser.add_argument("--exclude-topics", nargs="+", metavar="TOPIC", help="topics not to play")
+    parser.add_argument("--start-paused", action="store_true", default=None, help="wait for ~/resume (or space)")
+    parser.add_argument("--skip-damaged", action="store_true", default=None, help="play the intact chunks of a damaged bag")
+    parser.add_argument("--qos-profile-overrides-path", metavar="FILE", help="per-topic QoS overrides (ros2 bag play's YAML)")
+    parser.add_argument("--wait-subscribers", type=int, metavar="N", help="start once every topic has N subscriptions")
+    parser.add_argument("-h", "--help", action="store_true", help="show this help and the parameters, then exit")
+
+
+def _flag_params(ns) -> dict[str, Any]:
+    names = {
+        "bag": "bag", "rate": "rate", "start_offset": "start_offset_s", "duration": "duration_s", "loop": "loop",
+        "clock": "clock", "topics": "topics", "exclude_topics": "exclude_topics", "start_paused": "start_paused",
+        "skip_damaged": "skip_damaged", "qos_profile_overrides_path": "qos_profile_overrides_path",
+        "wait_subscribers": "wait_subscribers",
+    }
+    return {param: getattr(ns, attr) for attr, param in names.items() if getattr(ns, attr, None) is not None}
+
+
+def usage() -> str:
+    """The parameter part of ``player --help``."""
+    from .cli_args import node_usage
+
+    return node_usage("player", __doc__, [("", PlayerConfig)], [
+        ("topics", "string array", "topics to play, as named in the bag (default: all)"),
+        ("exclude_topics", "string array", "topics not to play"),
+        ("seek_to_s", "double, settable while playing", "seek: log time after the bag's first message [s]"),
+    ]) + ("\nServices (std_srvs/srv/Trigger): ~/pause, ~/resume, ~/toggle_paused, ~/play_next.\n"
+          "Keys (stdin a terminal): space = pause/resume, s = play the next message while paused.\n")
+
+
 def main(args: list[str] | None = None) -> int:
-    return node_main(Player, "player", args)
+    from .cli_args import run_with_flags
+
+    return run_with_flags(
+        "player", "Replay a rosbag2 MCAP bag onto the ROS graph (as ros2 bag play does).",
+        _flags, _flag_params, usage, lambda argv: node_main(Player, "player", argv), args,
+    )
 
 
 if __name__ == "__main__":

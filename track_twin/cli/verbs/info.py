@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import datetime as dt
 import math
 from typing import Any
 
 from ...bag import BagReader
+from ...bag.timefmt import iso_ns
 from ..api import add_json, emit
 
 HELP = "show a bag's topics, types, counts, time range and the run's key results"
@@ -22,11 +22,48 @@ QUALITY = "track_twin_msgs/msg/TrackQuality"
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("bag", metavar="BAG", help="bag directory (metadata.yaml + .mcap) or .mcap file")
+    add_skip_damaged(parser)
     add_json(parser)
 
 
+def add_skip_damaged(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--skip-damaged", action="store_true",
+        help="report chunks that fail their CRC check and show the rest (default: error, exit 1)",
+    )
+
+
+def damage_fields(reader: BagReader) -> dict[str, Any]:
+    """``lost_messages`` and ``damaged_chunks`` (offset, reason, lost, log-time range) of a bag."""
+    return {
+        "lost_messages": reader.lost_count,
+        "damaged_chunks": [
+            {
+                "offset": d.offset, "reason": d.reason, "lost": d.lost, "start_ns": d.start_ns, "end_ns": d.end_ns,
+                "lost_by_topic": {reader.channel_topics.get(c, str(c)): n for c, n in d.lost_by_channel.items()},
+            }
+            for d in reader.damaged
+        ],
+    }
+
+
+def damage_lines(reader: BagReader, label: str) -> list[str]:
+    """Text lines on what the damaged chunks held (none for an intact bag)."""
+    if not reader.damaged:
+        return []
+    n = len(reader.damaged)
+    starts = [d.start_ns for d in reader.damaged if d.start_ns is not None]
+    ends = [d.end_ns for d in reader.damaged if d.end_ns is not None]
+    span = f", log time {_iso(min(starts))} .. {_iso(max(ends))}" if starts and ends else ""
+    lines = [f"{label}1 chunk" if n == 1 else f"{label}{n} chunks"]
+    lines[0] += f", {reader.lost_count} messages lost{span} (skipped)"
+    pad = " " * len(label)
+    lines += [f"{pad}  {d.describe(reader.channel_topics)}" for d in reader.damaged]
+    return lines
+
+
 def _iso(ns: int) -> str:
-    return dt.datetime.fromtimestamp(ns / 1e9, tz=dt.timezone.utc).isoformat(timespec="milliseconds")
+    return iso_ns(ns)
 
 
 def _finite(x: float) -> float | None:
@@ -75,7 +112,7 @@ _VERDICTS = {0: "OK", 1: "alert limit exceeded", 2: "intervention limit exceeded
 
 
 def run(args: argparse.Namespace) -> int:
-    with BagReader(args.bag) as reader:
+    with BagReader(args.bag, skip_damaged=args.skip_damaged) as reader:
         topics = [
             {"name": t.name, "type": t.type, "count": t.message_count}
             for t in sorted(reader.topics.values(), key=lambda t: t.name)
@@ -90,6 +127,7 @@ def run(args: argparse.Namespace) -> int:
             "duration_s": reader.duration_ns / 1e9,
             "topics": topics,
             "key_results": key_results(reader),
+            **damage_fields(reader),
         }
     lines = [
         f"Bag:        {result['file']} (profile {result['profile'] or '-'})",
@@ -101,6 +139,7 @@ def run(args: argparse.Namespace) -> int:
     lines.append(f"Topics:     {len(topics)}")
     for t in topics:
         lines.append(f"  {t['name']:<{width}}  {t['count']:>7}  {t['type']}")
+    lines += damage_lines(reader, "Damaged:    ")
     kr = result["key_results"]
     if "settlement" in kr:
         s = kr["settlement"]
@@ -121,4 +160,4 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-__all__ = ["HELP", "add_arguments", "key_results", "run"]
+__all__ = ["HELP", "add_arguments", "add_skip_damaged", "damage_fields", "damage_lines", "key_results", "run"]
