@@ -18,11 +18,11 @@ PUBLISHER = str(Path(__file__).resolve().with_name("publisher.py"))
 EXPECTED = {"/track/geometry": 1, "/track/settlement": 5, "/train/passage": 5, "/extra": 5}
 
 
-def _recorder(procs, bag, *extra):
+def _recorder(procs, bag, *extra, name="recorder"):
     p = procs.start(
         "-m", "track_twin.nodes.recorder", "--ros-args",
         "-p", f"bag:={bag}", "-p", "topics:=[/extra]", "-p", "flush_period_s:=0.2", *extra,
-        name="recorder",
+        name=name,
     )
     procs.wait_for(p, "recording to", timeout=20)
     return p
@@ -90,7 +90,8 @@ def test_kill_9_then_recover(ros_procs, tmp_path):
 
 
 @pytest.mark.parametrize(
-    ("arg", "name"), [("chunk_size:=10", "chunk_size"), ("compression:=gzip", "compression")]
+    ("arg", "name"),
+    [("chunk_size:=10", "chunk_size"), ("compression:=gzip", "compression"), ("exclude:='[unclosed'", "exclude")],
 )
 def test_bad_parameter_refuses_to_start(ros_procs, tmp_path, arg, name):
     bag = tmp_path / "bag"
@@ -100,3 +101,22 @@ def test_bad_parameter_refuses_to_start(ros_procs, tmp_path, arg, name):
     lines = [line for line in (out + err).splitlines() if line.strip()]
     assert len(lines) == 1 and name in lines[0] and "Traceback" not in err, lines
     assert not bag.exists()
+
+
+def test_regex_and_exclude_select_topics(ros_procs, tmp_path):
+    """The flags as ros2 bag record has them: ``--regex`` adds /extra (not named anywhere else),
+    ``--exclude`` drops the twin's /track/* topics; /train/passage (a twin topic) stays."""
+    bag = tmp_path / "bag"
+    rec = ros_procs.start(
+        "-m", "track_twin.nodes.recorder", "-o", str(bag), "--regex", "^/ext", "--exclude", "^/track/",
+        "--ros-args", "-p", "flush_period_s:=0.2", name="recorder",
+    )
+    ros_procs.wait_for(rec, "recording to", timeout=20)
+    everything = _recorder(ros_procs, tmp_path / "all", name="recorder_all")  # the publisher waits for a subscriber on each topic
+    _publish(ros_procs)
+    for p in (rec, everything):
+        p.send_signal(signal.SIGINT)
+        assert p.wait(timeout=10) == 0, ros_procs.output(p)
+    with BagReader(bag) as r:
+        counts = {t: i.message_count for t, i in r.topics.items() if t != "/diagnostics"}
+    assert counts == {"/train/passage": 5, "/extra": 5}

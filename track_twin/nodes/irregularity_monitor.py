@@ -159,6 +159,11 @@ class IrregularityMonitorNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
+    from .cli_args import help_exit, node_usage
+
+    code = help_exit("irregularity_monitor", lambda: node_usage("irregularity_monitor", __doc__, [("", MonitorParams)]), args)
+    if code is not None:  # --help (also after --ros-args): usage, exit 0, nothing started
+        return code
     return node_main(IrregularityMonitorNode, "irregularity_monitor", args)
 
 

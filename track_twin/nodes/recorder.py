@@ -9,12 +9,19 @@ Chunks are written at least every ``flush_period_s``, so a ``kill -9`` loses at 
 (recover with ``python -m track_twin.bag.recover BAG``).  SIGINT, SIGTERM and shutdown close
 the bag cleanly (summary + ``metadata.yaml``).
 
-Run: ``python -m track_twin.nodes.recorder --ros-args -p bag:=bags/run1 -p topics:=[/extra]``
+Which topics: the twin's own (:mod:`.topics`), those in ``topics``, those whose name matches the
+``regex`` (Python ``re.search``), or every topic with ``all_topics``; then those matching
+``exclude`` are left out (all of them, the twin's included).
+
+Run: ``recorder -o bags/run1 /extra --exclude '^/vehicle/'`` or, with parameters only,
+``python -m track_twin.nodes.recorder --ros-args -p bag:=bags/run1 -p topics:=[/extra]``
+(``recorder --help`` lists both; it records nothing).
 """
 
 from __future__ import annotations
 
 import functools
+import re
 import sys
 import time
 from dataclasses import dataclass
@@ -28,6 +35,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ..bag import BagError, BagWriter, message_class
 from ..bag.qos import from_rclpy
+from ..core.errors import ConfigError
 from ..core.params import Config, param
 from .common import node_main
 from .diagnostics import DiagnosticsPublisher, Level
@@ -49,6 +57,16 @@ class RecorderConfig(Config):
     )
     compression: str = param("zstd", unit="-", doc="chunk compression", choices=("zstd", "lz4", "none"))
     discovery_period_s: float = param(0.1, unit="s", doc="how often the graph is searched for new topics", gt=0.0, le=60.0)
+    regex: str = param("", unit="-", doc="also record every topic whose name matches this regular expression (re.search)")
+    exclude: str = param("", unit="-", doc="do not record topics whose name matches this regular expression (re.search)")
+
+    def validate(self) -> None:
+        for name in ("regex", "exclude"):
+            text = getattr(self, name)
+            try:
+                re.compile(text)
+            except re.error as exc:
+                raise ConfigError(f"`{self._where()}{name}` is not a valid regular expression ({exc}): {text[:60]!r}") from None
 
 
 def adapted_qos(publisher_qos: list[Any], depth: int = 100) -> QoSProfile:
@@ -75,13 +93,16 @@ class Recorder(Node):
         from .params import ConfigParameters
 
         self._params = ConfigParameters(
-            self, RecorderConfig, prefix="", read_only=("bag", "all_topics", "chunk_size", "compression")
+            self, RecorderConfig, prefix="",
+            read_only=("bag", "all_topics", "chunk_size", "compression", "regex", "exclude"),
         )
         cfg = self._params.config
         extra = self.declare_parameter("topics", Parameter.Type.STRING_ARRAY).value or []
         self._wanted = {self.resolve_topic_name(t.name) for t in TOPICS}
         self._wanted |= {self.resolve_topic_name(t) for t in extra}
         self._all = cfg.all_topics
+        self._regex = re.compile(cfg.regex) if cfg.regex else None
+        self._exclude = re.compile(cfg.exclude) if cfg.exclude else None
         self._writer = BagWriter(cfg.bag or default_bag_dir(), chunk_size=cfg.chunk_size, compression=cfg.compression)
         self._subs: dict[str, Any] = {}
         self._skipped: set[str] = set()
@@ -99,7 +120,7 @@ class Recorder(Node):
         for name, types in self.get_topic_names_and_types():
             if name in self._subs or name in self._skipped:
                 continue
-            if not (self._all or name in self._wanted):
+            if not self.wanted(name):
                 continue
             publishers = self.get_publishers_info_by_topic(name)
             if not publishers:
@@ -119,6 +140,12 @@ class Recorder(Node):
                 cls, name, functools.partial(self._on_message, name), adapted_qos(offered), raw=True
             )
             self.get_logger().info(f"recording {name} ({type_name})")
+
+    def wanted(self, name: str) -> bool:
+        """Whether topic ``name`` is to be recorded (see the module docstring)."""
+        if self._exclude is not None and self._exclude.search(name):
+            return False
+        return self._all or name in self._wanted or (self._regex is not None and self._regex.search(name) is not None)
 
     def _skip(self, name: str, reason: str) -> None:
         self._skipped.add(name)
@@ -159,8 +186,44 @@ class Recorder(Node):
         super().destroy_node()
 
 
+def _flags(parser) -> None:
+    parser.add_argument("topics", nargs="*", metavar="TOPIC", help="topics to record besides the twin's (parameter topics)")
+    parser.add_argument("-o", "--output", metavar="BAG", help="bag directory to create (parameter bag)")
+    parser.add_argument("-a", "--all", action="store_true", default=None, help="record every topic (parameter all_topics)")
+    parser.add_argument("-e", "--regex", metavar="REGEX", help="also record topics matching REGEX")
+    parser.add_argument("-x", "--exclude", "--exclude-regex", dest="exclude", metavar="REGEX",
+                        help="do not record topics matching REGEX")
+    parser.add_argument("--compression", choices=("zstd", "lz4", "none"), help="chunk compression")
+    parser.add_argument("-h", "--help", action="store_true", help="show this help and the parameters, then exit")
+
+
+def _flag_params(ns) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    if ns.topics:
+        out["topics"] = list(ns.topics)
+    for attr, name in (("output", "bag"), ("all", "all_topics"), ("regex", "regex"), ("exclude", "exclude"),
+                       ("compression", "compression")):
+        if getattr(ns, attr) is not None:
+            out[name] = getattr(ns, attr)
+    return out
+
+
+def usage() -> str:
+    """The parameter part of ``recorder --help``."""
+    from .cli_args import node_usage
+
+    return node_usage("recorder", __doc__, [("", RecorderConfig)], [
+        ("topics", "string array", "topics to record besides the twin's"),
+    ])
+
+
 def main(args: list[str] | None = None) -> int:
-    return node_main(Recorder, "recorder", args)
+    from .cli_args import run_with_flags
+
+    return run_with_flags(
+        "recorder", "Record the twin's topics (and others asked for) into a rosbag2 MCAP bag.",
+        _flags, _flag_params, usage, lambda argv: node_main(Recorder, "recorder", argv), args,
+    )
 
 
 if __name__ == "__main__":

@@ -254,6 +254,11 @@ class SettlementAccumulatorNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
+    from .cli_args import help_exit, node_usage
+
+    code = help_exit("settlement_accumulator", lambda: node_usage("settlement_accumulator", __doc__, [("", AccumulatorParams)]), args)
+    if code is not None:  # --help (also after --ros-args): usage, exit 0, nothing started
+        return code
     return node_main(SettlementAccumulatorNode, "settlement_accumulator", args)
 
 

@@ -111,6 +111,11 @@ class TrackResponseNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
+    from .cli_args import help_exit, node_usage
+
+    code = help_exit("track_response", lambda: node_usage("track_response", __doc__, [("", ResponseParams)]), args)
+    if code is not None:  # --help (also after --ros-args): usage, exit 0, nothing started
+        return code
     return node_main(TrackResponseNode, "track_response", args)
 
 
