@@ -652,7 +652,7 @@ class Player(Node):
 
             return self.create_service(Trigger, f"~/{name}", callback)
 
-        self._services = [
+        self._control_services = [
             service("pause", self.pause), service("resume", self.resume),
             service("toggle_paused", self.toggle_paused), service("play_next", self.play_next),
         ]
