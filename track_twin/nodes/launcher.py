@@ -119,12 +119,15 @@ class GraphLauncher:
     timeout_s : limit on the whole loop
     sim_time : run on the section's service time: ``publish_clock:=true`` on the accumulator and
         ``use_sim_time:=true`` on the four nodes (the recorder keeps wall-clock receive times)
+    extra_children : name -> command line of further processes (e.g. the live bridge), started
+        after the nodes with the same environment, supervised and stopped like them
     """
 
     def __init__(self, config_file: str | None, bag_dir: Path, log_dir: Path, env: dict[str, str], *,
                  params_file: Path | None = None, progress: TextIO | None = sys.stderr,
                  timeout_s: float = 600.0, startup_timeout_s: float = 60.0,
-                 extra_args: dict[str, list[str]] | None = None, sim_time: bool = False):
+                 extra_args: dict[str, list[str]] | None = None, sim_time: bool = False,
+                 extra_children: dict[str, list[str]] | None = None):
         self.config_file = config_file
         self.bag_dir = Path(bag_dir).resolve()
         self.log_dir = Path(log_dir)
@@ -135,6 +138,10 @@ class GraphLauncher:
         self.startup_timeout_s = startup_timeout_s
         self.extra_args = extra_args or {}
         self.sim_time = sim_time
+        # further processes (name -> command line), started after the graph's nodes, supervised
+        # and stopped with them (e.g. the live bridge of `track-twin run --live`)
+        self.extra_children = dict(extra_children or {})
+        self.names = NODES + tuple(n for n in self.extra_children if n not in NODES)
         self.edges = dict(EDGES)
         if sim_time:  # the accumulator's service-time clock drives every node's clock
             self.edges["/clock"] = ("settlement_accumulator", ("recorder",) + PHYSICS)
@@ -170,10 +177,11 @@ class GraphLauncher:
 
     def _start_all(self) -> None:
         self.log_dir.mkdir(parents=True, exist_ok=True)
-        for name in NODES:
+        for name in self.names:
             log = self.log_dir / f"{name}.log"
+            cmd = self.extra_children[name] if name in self.extra_children else self._command(name)
             with open(log, "w") as out:
-                proc = subprocess.Popen(self._command(name), env=self.env, stdout=out, stderr=subprocess.STDOUT,
+                proc = subprocess.Popen(cmd, env=self.env, stdout=out, stderr=subprocess.STDOUT,
                                         stdin=subprocess.DEVNULL, start_new_session=True)
             self.children[name] = Child(name, proc, log)
         # for whoever must clean up after a launcher that was itself killed (tests do)
@@ -323,7 +331,7 @@ class GraphLauncher:
                 t_stop = time.monotonic()
                 # the nodes publish nothing once the loop has finished (no timers), so the
                 # recorder can stop with them: it has taken everything in during the drain
-                self._stop(NODES)
+                self._stop(self.names)
                 timings["shutdown_s"] = time.monotonic() - t_stop
                 reason = self._settlement.stop_reason if self._settlement is not None else "finished"
                 outcome = RunOutcome(0, reason)
@@ -333,7 +341,7 @@ class GraphLauncher:
                 signal.signal(signal.SIGINT, signal.SIG_IGN)
                 outcome = self._abort("interrupted (Ctrl-C)", None, code=130)
         finally:
-            self._stop(NODES)  # idempotent: nothing left on the normal path
+            self._stop(self.names)  # idempotent: nothing left on the normal path
             if node is not None:
                 node.destroy_node()
                 import rclpy
@@ -365,7 +373,7 @@ class GraphLauncher:
     def _abort(self, reason: str, node: str | None, code: int = 1) -> RunOutcome:
         """Stop everything now (SIGINT all, SIGKILL after the grace); recover a lost bag."""
         t = time.monotonic()
-        self._stop(NODES)
+        self._stop(self.names)
         outcome = RunOutcome(code, reason, node)
         outcome.timings["abort_stop_s"] = time.monotonic() - t
         if node is not None and node in self.children:

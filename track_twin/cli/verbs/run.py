@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from ...core.errors import ConfigError
+from ...live.launch import add_live_arguments, live_children, live_urls
 from ..api import add_config, add_json, config_of, emit
 
 HELP = "run the scenario through the ROS 2 graph (4 nodes + recorder), bag + report"
@@ -36,6 +37,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "N / prediction.traffic_rate (days since N = 0) and the nodes use_sim_time")
     parser.add_argument("--timeout", type=float, default=900.0, metavar="S",
                         help="give up when the loop has not finished after S seconds (default 900)")
+    add_live_arguments(parser)
     add_json(parser)
 
 
@@ -77,14 +79,17 @@ def run(args: argparse.Namespace) -> int:
     params = Path(args.params_file).resolve() if args.params_file else None
     if params is not None and not params.is_file():
         raise ConfigError(f"cannot read params file {params}")
+    live = live_children(args, params)  # {} without --live; checks the extra and the ports first
     bag.parent.mkdir(parents=True, exist_ok=True)
 
     from ...nodes.launcher import GraphLauncher
 
     launcher = GraphLauncher(
         str(Path(args.config).resolve()) if args.config else None, bag, out / "logs", ros_env(),
-        params_file=params, timeout_s=args.timeout, sim_time=args.sim_time,
+        params_file=params, timeout_s=args.timeout, sim_time=args.sim_time, extra_children=live,
     )
+    if live:
+        launcher.say(live_urls(args))
     validate_s = time.monotonic() - t0
     importer = threading.Thread(target=_import_report_modules, name="report-imports", daemon=True)
     outcome = launcher.run(on_connected=importer.start)
