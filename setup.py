@@ -32,11 +32,12 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["tests", "tests.*"]),
-    package_data={package_name: ["data/*.yaml", "data/*.csv", "data/*.xml", "data/*/*.yaml", "data/*/*.csv"]},
+    package_data={package_name: ["data/*.yaml", "data/*.csv", "data/*.xml", "data/*/*.yaml", "data/*/*.csv",
+                                  "live/web/*.html"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/config", glob("config/*.yaml")),
+        ("share/" + package_name + "/config", glob("config/*.yaml") + glob("config/*.json")),
     ],
     ext_modules=[
         Extension(
@@ -49,7 +50,9 @@ setup(
     python_requires=">=3.10",
     install_requires=["numpy", "scipy", "PyYAML", "matplotlib", "mcap"],
     extras_require={
-        "test": ["pytest", "hypothesis", "rosbags", "mcap-ros2-support", "pymcap-cli"],
+        "test": ["pytest", "hypothesis", "rosbags", "mcap-ros2-support", "pymcap-cli", "websockets"],
+        # the live bridge (track-twin run --live, live_bridge): the Foxglove WebSocket server
+        "live": ["foxglove-sdk>=0.30"],
     },
     zip_safe=False,
     maintainer="track_twin developers",
@@ -65,6 +68,7 @@ setup(
             "irregularity_monitor = track_twin.nodes.irregularity_monitor:main",
             "recorder = track_twin.nodes.recorder:main",
             "player = track_twin.nodes.player:main",
+            "live_bridge = track_twin.live.bridge:main",
         ],
     },
 )
