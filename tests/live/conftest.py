@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import importlib.util
-import socket
 import sys
 from pathlib import Path
 
 import pytest
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))  # fgclient
+sys.path.insert(0, str(HERE))  # fgclient, cdp
+from fgclient import free_port  # noqa: E402
 
 _spec = importlib.util.spec_from_file_location("_nodes_conftest", HERE.parent / "nodes" / "conftest.py")
 _nodes = importlib.util.module_from_spec(_spec)
@@ -36,12 +36,6 @@ def graph_context(ros_procs, monkeypatch):
         yield ctx
     finally:
         rclpy.try_shutdown(context=ctx)
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.fixture

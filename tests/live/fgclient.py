@@ -10,6 +10,7 @@ against an independent reader, not against the twin's own.
 from __future__ import annotations
 
 import json
+import socket
 import struct
 import time
 from typing import Any
@@ -19,6 +20,13 @@ from mcap_ros2.decoder import DecoderFactory
 from websockets.sync.client import connect
 
 SUBPROTOCOL = "foxglove.sdk.v1"
+
+
+def free_port() -> int:
+    """A TCP port free on 127.0.0.1 now."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
 
 
 class FoxgloveClient:

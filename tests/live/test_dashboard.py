@@ -20,7 +20,7 @@ import pytest
 import yaml
 
 from cdp import Browser, chromium_path
-from conftest import free_port
+from fgclient import free_port
 from track_twin.live.dashboard import MAX_POINTS, DashboardState, page_html
 
 

@@ -69,10 +69,17 @@ def test_model_health_rates_bar_and_warnings():
     assert "iteration 3   N = 150,000 cycles" in text and "max 0.750 mm" in text
     assert "to IL       N = 1,250,000 (2098-06-30)" in text
     assert not m.finished()
-    m.on_settlement(_settlement(3, stop=True))
+    assert m.plain_events()[-1].startswith("iteration 3: N = 150,000 cycles, settlement max 0.750 mm mean 0.150 mm, "
+                                           "quality alert (D1 max 7.900 mm), IL N = 1,250,000 (2098-06-30)")
+    # plain lines: one per iteration, once its quality is in (whatever the arrival order)
+    m.on_settlement(_settlement(4))
+    assert [e for e in m.plain_events() if e.startswith("iteration")] == []  # quality 4 still to come
+    m.on_settlement(_settlement(5, stop=True))  # ... and it never came: 4 is printed without it
+    assert m.plain_events() == ["iteration 4: N = 200,000 cycles, settlement max 1.000 mm mean 0.200 mm"]
+    m.on_quality(_quality(5, b"\x01\x01\x01"))
     assert m.finished()
     events = m.plain_events()
-    assert events[-1].startswith("iteration 3: N = 150,000") and events[-1].endswith("stopped: n_max")
+    assert len(events) == 1 and events[0].startswith("iteration 5: N = 250,000") and events[0].endswith("stopped: n_max")
     assert m.plain_events() == []  # each event once
 
 
@@ -99,7 +106,7 @@ def test_watch_plain_lines_follow_a_run_to_its_end(ros_procs, tmp_path):
     assert watcher.wait(timeout=30) == 0
     out = ros_procs.output(watcher)[0]
     its = [int(m) for m in re.findall(r"^iteration (\d+): N = ", out, re.M)]
-    assert its[-3:] == [1, 2, 3] and out.rstrip().endswith("the loop has finished")
+    assert its == [1, 2, 3] and out.rstrip().endswith("the loop has finished"), out
 
 
 @pytest.mark.ros

@@ -60,6 +60,8 @@ class WatchModel:
         self.warnings: collections.deque[str] = collections.deque(maxlen=max_warnings)
         self._arrivals: dict[str, collections.deque[float]] = {}
         self.new_warnings: list[str] = []
+        self._unprinted: list[Any] = []  # settlements not yet printed as plain lines
+        self._quality_of: dict[int, Any] = {}  # iteration -> its quality
         self.started = time.monotonic()
 
     # -- input --------------------------------------------------------------------------------
@@ -69,9 +71,11 @@ class WatchModel:
 
     def on_settlement(self, msg: Any) -> None:
         self.settlement = msg
+        self._unprinted.append(msg)
 
     def on_quality(self, msg: Any) -> None:
         self.quality = msg
+        self._quality_of[int(msg.iteration)] = msg
 
     def on_diagnostics(self, msg: Any, now: float) -> None:
         for s in msg.status:
@@ -184,18 +188,22 @@ class WatchModel:
             out.append(Line("  (none)"))
         return [Line(li.text[: max(1, width - 1)], li.runs, li.bold) for li in out]
 
-    def plain_events(self) -> list[str]:
-        """Lines for a non-terminal: the new iteration (once) and the new warnings."""
+    def plain_events(self, flush: bool = False) -> list[str]:
+        """Lines for a non-terminal: the new warnings, and one line per iteration, printed once
+        the quality of its geometry is in (or a later iteration came first, or ``flush``)."""
         out = [f"warning: {w}" for w in self.new_warnings]
         self.new_warnings.clear()
-        s, q = self.settlement, self.quality
-        key = (s.iteration if s is not None else None, q.iteration if q is not None else None)
-        if s is not None and key != getattr(self, "_last_key", None):
-            self._last_key = key
+        while self._unprinted:
+            s = self._unprinted[0]
+            q = self._quality_of.get(s.iteration)
+            if q is None and len(self._unprinted) == 1 and not flush:
+                break  # the quality of this geometry is still to come
+            self._unprinted.pop(0)
             text = (f"iteration {s.iteration}: N = {s.load_cycles:,.0f} cycles, settlement max {_mm(s.settlement_max_m)} "
                     f"mean {_mm(s.settlement_mean_m)}")
             if q is not None:
-                text += f", quality {q.quality_class} (D1 max {_mm(q.d1_max_m)}), IL {_cycles(q.cycles_to_intervention_limit, q.date_intervention_limit)}"
+                text += (f", quality {q.quality_class} (D1 max {_mm(q.d1_max_m)}), "
+                         f"IL {_cycles(q.cycles_to_intervention_limit, q.date_intervention_limit)}")
             if s.stop:
                 text += f", stopped: {s.stop_reason}"
             out.append(text)
@@ -314,6 +322,8 @@ def watch(domain_id: int, *, namespace: str = "", refresh_s: float = 0.25, durat
             if model.finished():
                 stream.write("track-twin watch: the loop has finished\n")
                 return 0
+        for line in model.plain_events(flush=True):
+            stream.write(line + "\n")
         return 0
     finally:
         sub.close()
