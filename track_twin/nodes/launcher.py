@@ -180,6 +180,8 @@ class GraphLauncher:
     allow_shared_domain : skip the domain check (the run id still keeps the runs apart)
     heartbeat_timeout_s : a node whose heartbeat is silent this long stops the run
     run_id : id of this run (default :func:`new_run_id`)
+    extra_children : name -> command line of further processes (e.g. the live bridge), started
+        after the nodes with the same environment, supervised and stopped like them
     """
 
     def __init__(self, config_file: str | None, bag_dir: Path, log_dir: Path, env: dict[str, str], *,
@@ -188,7 +190,8 @@ class GraphLauncher:
                  extra_args: dict[str, list[str]] | None = None, sim_time: bool = False,
                  namespace: str = "/", domain_id: int | None = None, allow_shared_domain: bool = False,
                  heartbeat_timeout_s: float = 5.0, run_id: str | None = None,
-                 domain_probe_s: float = DOMAIN_PROBE_S):
+                 domain_probe_s: float = DOMAIN_PROBE_S,
+                 extra_children: dict[str, list[str]] | None = None):
         self.config_file = config_file
         self.bag_dir = Path(bag_dir).resolve()
         self.log_dir = Path(log_dir)
@@ -205,6 +208,10 @@ class GraphLauncher:
         self.heartbeat_timeout_s = heartbeat_timeout_s
         self.run_id = run_id or new_run_id()
         self.domain_probe_s = domain_probe_s
+        # further processes (name -> command line), started after the graph's nodes, supervised
+        # and stopped with them (e.g. the live bridge of `track-twin run --live`)
+        self.extra_children = dict(extra_children or {})
+        self.names = NODES + tuple(n for n in self.extra_children if n not in NODES)
         self.edges = {self.resolve(t): (pub, subs) for t, (pub, subs) in EDGES.items()}
         if sim_time:  # the accumulator's service-time clock drives every node's clock
             self.edges[self.clock_topic] = ("settlement_accumulator", ("recorder",) + PHYSICS)
@@ -278,13 +285,14 @@ class GraphLauncher:
     def _start_all(self) -> None:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         env = {**self.env, "ROS_DOMAIN_ID": str(self.domain), LAUNCHER_PID_ENV: str(os.getpid())}
-        for name in NODES:
+        for name in self.names:
             log = self.log_dir / f"{name}.log"
+            cmd = self.extra_children[name] if name in self.extra_children else self._command(name)
             with open(log, "w") as out:
                 # a session of its own: a Ctrl-C in the terminal reaches the launcher only, which
                 # stops the children in order; PR_SET_PDEATHSIG (set by the child at start, see
                 # bind_to_launcher) ends them if the launcher itself is killed
-                proc = subprocess.Popen(self._command(name), env=env, stdout=out, stderr=subprocess.STDOUT,
+                proc = subprocess.Popen(cmd, env=env, stdout=out, stderr=subprocess.STDOUT,
                                         stdin=subprocess.DEVNULL, start_new_session=True)
             self.children[name] = Child(name, proc, log)
             # for whoever must clean up after a launcher that was itself killed (tests do)
@@ -540,7 +548,7 @@ class GraphLauncher:
                 # the physics nodes publish nothing once the loop has finished (their only timer
                 # is the heartbeat), so the recorder can stop with them: it has taken everything
                 # in during the drain
-                self._stop(NODES)
+                self._stop(self.names)
                 timings["shutdown_s"] = time.monotonic() - t_stop
                 reason = self._settlement.stop_reason if self._settlement is not None else "finished"
                 outcome = RunOutcome(0, reason)
@@ -549,7 +557,7 @@ class GraphLauncher:
             except _Interrupted as i:
                 outcome = self._abort(SIGNAL_REASONS.get(i.signum, f"signal {i.signum}"), None, code=128 + int(i.signum))
         finally:
-            self._stop(NODES)  # idempotent: nothing left on the normal path
+            self._stop(self.names)  # idempotent: nothing left on the normal path
             try:
                 self._destroy_node()
             finally:
@@ -586,7 +594,7 @@ class GraphLauncher:
     def _abort(self, reason: str, node: str | None, code: int = 1) -> RunOutcome:
         """Stop everything now (SIGINT all, SIGKILL after the grace); recover a lost bag."""
         t = time.monotonic()
-        self._stop(NODES)
+        self._stop(self.names)
         outcome = RunOutcome(code, reason, node)
         if node is not None and node in self.children:
             outcome.tail = self.children[node].tail()

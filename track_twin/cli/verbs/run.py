@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from ...core.errors import ConfigError
+from ...live.launch import add_live_arguments, live_children, live_urls
 from ..api import add_config, add_json, config_of, emit
 
 HELP = "run the scenario through the ROS 2 graph (4 nodes + recorder), bag + report"
@@ -51,6 +52,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--heartbeat-timeout", type=float, default=5.0, metavar="S",
                         help="stop the run and name the node when a node's heartbeat on diagnostics has "
                         "been silent for S seconds (default 5; nodes beat every diagnostics_period_s = 1 s)")
+    add_live_arguments(parser)
     add_json(parser)
 
 
@@ -104,6 +106,7 @@ def run(args: argparse.Namespace) -> int:
     params = Path(args.params_file).resolve() if args.params_file else None
     if params is not None and not params.is_file():
         raise ConfigError(f"cannot read params file {params}")
+    live = live_children(args, params)  # {} without --live; checks the extra and the ports first
     bag.parent.mkdir(parents=True, exist_ok=True)
 
     from ...nodes.launcher import GraphLauncher
@@ -112,7 +115,10 @@ def run(args: argparse.Namespace) -> int:
         str(Path(args.config).resolve()) if args.config else None, bag, out / "logs", ros_env(),
         params_file=params, timeout_s=args.timeout, sim_time=args.sim_time, namespace=namespace,
         domain_id=domain, allow_shared_domain=args.allow_shared_domain, heartbeat_timeout_s=args.heartbeat_timeout,
+        extra_children=live,
     )
+    if live:
+        launcher.say(live_urls(args))
     validate_s = time.monotonic() - t0
     importer = threading.Thread(target=_import_report_modules, name="report-imports", daemon=True)
     outcome = launcher.run(on_connected=importer.start)
