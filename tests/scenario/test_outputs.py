@@ -9,7 +9,7 @@ import json
 import numpy as np
 import pytest
 
-from track_twin.core.predict import PredictionConfig, run_prediction
+from track_twin.core.settlement_loop import PredictionConfig, run_prediction
 from track_twin.core.settlement import GuerinLaw
 from track_twin.scenario.outputs import (
     write_json,

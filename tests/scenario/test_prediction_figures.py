@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from track_twin.core.errors import InputError
-from track_twin.core.predict import PredictionConfig, run_prediction
+from track_twin.core.settlement_loop import PredictionConfig, run_prediction
 from track_twin.scenario.prediction_figures import (
     contact_force_figure,
     profile_evolution_figure,

@@ -5,7 +5,7 @@ On each ``track/geometry`` evaluates the longitudinal level
 line speed, class, verdict) and keeps the D1-max history of the current run (a geometry of
 iteration 0, or fewer cycles than the last, starts a new one).  The cycles at which the alert
 and intervention limits are reached: interpolated in the history when already reached (the same
-rule as ``track-twin predict``, :func:`~track_twin.core.predict.crossing_cycles`), else
+rule as ``track-twin predict``, :func:`~track_twin.core.settlement_loop.crossing_cycles`), else
 extrapolated along the D1 trend (least-squares slope over the last ``trend_window``
 geometries) when it worsens; dates from the traffic rate.  Publishes ``track/quality``
 (latched) and ``/diagnostics``: one status per segment (OK / WARN at AL / ERROR at IL or IAL)
@@ -28,7 +28,7 @@ from rclpy.node import Node
 from ..core.en13848 import CLASSES, evaluate
 from ..core.errors import TrackTwinError
 from ..core.params import Config, param
-from ..core.predict import crossing_cycles
+from ..core.settlement_loop import crossing_cycles
 from ..core.profile import Profile
 from .common import header, load_setup, node_main, publisher_qos
 from .diagnostics import DiagnosticsPublisher, Level

@@ -1,4 +1,4 @@
-"""A recorded run of the graph as a :class:`~track_twin.core.predict.PredictionResult`.
+"""A recorded run of the graph as a :class:`~track_twin.core.settlement_loop.PredictionResult`.
 
 The bag holds everything the loop did: ``track/geometry`` (level and settlement per iteration),
 ``track/settlement`` (ΔN, stop), ``track/response`` (d per sleeper and component),
@@ -18,7 +18,7 @@ import numpy as np
 
 from ..bag import BagReader
 from ..core.errors import InputError
-from ..core.predict import (
+from ..core.settlement_loop import (
     STOP_ITERATIONS,
     STOP_N_MAX,
     STOP_Y_MAX,

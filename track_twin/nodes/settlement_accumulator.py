@@ -1,7 +1,7 @@
 """settlement_accumulator node: owns the section's state and applies the settlement law.
 
 State: the initial irregularity + the settlement per sleeper at N cycles
-(:class:`~track_twin.core.predict.SettlementAccumulator`, the engine's own arithmetic: ΔN
+(:class:`~track_twin.core.settlement_loop.SettlementAccumulator`, the engine's own arithmetic: ΔN
 choice, clipping to y_max / N_max, stop reasons).  Publishes ``track/geometry`` (latched) at
 the start and after every increment and ``track/settlement`` per increment; on each complete
 round of ``track/response`` (one per traffic component) applies ΔN cycles.  It stops at y_max
@@ -32,7 +32,7 @@ from rclpy.node import Node
 
 from ..core.errors import ConfigError, InputError
 from ..core.params import Config, param
-from ..core.predict import STOP_ITERATIONS, STOP_N_MAX, STOP_Y_MAX, SettlementAccumulator
+from ..core.settlement_loop import STOP_ITERATIONS, STOP_N_MAX, STOP_Y_MAX, SettlementAccumulator
 from ..core.settlement import SettlementState as CoreState
 from .common import float64_array, header, load_setup, node_main, publisher_qos, time_msg
 from .diagnostics import DiagnosticsPublisher, Level

@@ -55,7 +55,7 @@ SECTIONS: dict[str, str] = {
     "irregularity": "track_twin.core.irregularity:IrregularityConfig",
     "quality": "track_twin.core.en13848:QualityConfig",
     "settlement": "track_twin.core.settlement:SettlementConfig",
-    "prediction": "track_twin.core.predict:PredictionConfig",
+    "prediction": "track_twin.core.settlement_loop:PredictionConfig",
 }
 
 

@@ -1,7 +1,7 @@
 """Writers for prediction results: JSON, CSV of settlement against N, CSV of τ per sleeper.
 
 All values in SI units (m, cycles = axle passages), columns named with their unit.  Writers
-take a :class:`~track_twin.core.predict.PredictionResult` and a path (or text stream) and
+take a :class:`~track_twin.core.settlement_loop.PredictionResult` and a path (or text stream) and
 return what they wrote where useful.
 """
 
@@ -12,7 +12,7 @@ import json
 from pathlib import Path
 from typing import IO, Any
 
-from ..core.predict import PredictionResult
+from ..core.settlement_loop import PredictionResult
 
 __all__ = [
     "result_json",

@@ -2,7 +2,7 @@
 
 Wires the physics of :mod:`track_twin.scenario.assemble` (coupled passage, static carry-over of the
 settlement to the rail line, EN 13848 quality) into the loop engine of
-:mod:`track_twin.core.predict`.  ``track-twin predict`` runs it in one process; the ROS graph
+:mod:`track_twin.core.settlement_loop`.  ``track-twin predict`` runs it in one process; the ROS graph
 runs the same pieces in four nodes (:class:`PredictionSetup` is what they share), so both give
 the same settlement for the same config.
 """
@@ -18,7 +18,7 @@ import numpy as np
 from .config import section
 from ..core.en13848 import evaluate, limits_for
 from ..core.passage import PassageResult
-from ..core.predict import PredictionConfig, PredictionResult, run_prediction
+from ..core.settlement_loop import PredictionConfig, PredictionResult, run_prediction
 from ..core.profile import Profile
 from ..core.settlement import SettlementConfig, SettlementLaw
 from .assemble import Scenario, build_scenario, vehicle_with_contact

@@ -15,7 +15,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from ..core.errors import InputError
-from ..core.predict import PredictionResult
+from ..core.settlement_loop import PredictionResult
 
 __all__ = [
     "contact_force_figure",

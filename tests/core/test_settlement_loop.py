@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from track_twin.core.errors import ConfigError, InputError
-from track_twin.core.predict import (
+from track_twin.core.settlement_loop import (
     PredictionConfig,
     SettlementAccumulator,
     TrafficComponent,

@@ -1,0 +1,216 @@
+"""The bridge to the compiled stepping kernel ``_kernel.c``: its problem and output layouts
+(ctypes), the factor layouts it needs, and :func:`run`, the kernel's twin of
+:func:`.numpy_loop.run_numpy`."""
+
+from __future__ import annotations
+
+import ctypes
+from typing import TYPE_CHECKING
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.linalg import cho_solve_banded, cholesky_banded
+
+from .factors import step_factors
+from .numpy_loop import alloc_out
+
+if TYPE_CHECKING:
+    from .problem import Problem
+
+__all__ = ["kernel_available", "available", "run"]
+
+_dp = ctypes.POINTER(ctypes.c_double)
+_ip = ctypes.POINTER(ctypes.c_int)
+
+
+class _CProblem(ctypes.Structure):
+    _fields_ = [
+        ("n", ctypes.c_int), ("bw", ctypes.c_int), ("Kd", _dp),
+        ("cnnz", ctypes.c_int), ("ci", _ip), ("cj", _ip), ("cv", _dp),
+        ("m", ctypes.c_int), ("n2", ctypes.c_int),
+        ("Lcol1", _dp), ("Lrow1", _dp), ("Dinv1", _dp), ("Lcol2", _dp), ("Lrow2", _dp),
+        ("Dinv2", _dp), ("X1", _dp), ("X2", _dp), ("Ls", _dp), ("Dsinv", _dp),
+        ("W", ctypes.c_int), ("win_lo", _ip), ("cols", _dp),
+        ("nv", ctypes.c_int), ("Avinv", _dp), ("Kv", _dp), ("Cv", _dp), ("gv", _dp),
+        ("nw", ctypes.c_int), ("wheel_dof", _ip),
+        ("nsteps", ctypes.c_int), ("edof", _ip), ("shp", _dp), ("eta", _dp), ("gloc", _dp),
+        ("Fpresc", _dp),
+        ("CH", ctypes.c_double), ("alpha", ctypes.c_double), ("beta", ctypes.c_double),
+        ("gamma", ctypes.c_double), ("dt", ctypes.c_double), ("tol", ctypes.c_double),
+        ("maxit", ctypes.c_int),
+        ("ns", ctypes.c_int), ("sl_dof", _ip), ("bl_dof", _ip), ("seat_dof", _ip),
+        ("kp", ctypes.c_double), ("cp", ctypes.c_double),
+        ("nn", ctypes.c_int), ("node_dof", _ip), ("nmon", ctypes.c_int), ("mon_dof", _ip),
+    ]
+
+
+class _COutput(ctypes.Structure):
+    _fields_ = [
+        (name, _dp)
+        for name in (
+            "u", "v", "a", "q", "qd", "qdd", "F", "F_hist", "w_hist", "q_hist", "mon_hist",
+            "d_max", "d_min", "bc_max", "rs_max", "rs_min", "w_max", "w_min",
+        )
+    ] + [(name, ctypes.c_int) for name in ("status", "fail_step", "newton_total", "newton_max")]
+
+
+def _load_kernel():
+    try:
+        from .. import _kernel  # built by setup.py
+    except ImportError:
+        return None
+    lib = ctypes.CDLL(_kernel.__file__)
+    lib.tt_problem_size.restype = ctypes.c_size_t
+    lib.tt_output_size.restype = ctypes.c_size_t
+    if lib.tt_problem_size() != ctypes.sizeof(_CProblem) or lib.tt_output_size() != ctypes.sizeof(_COutput):
+        return None  # layout mismatch: a stale build; the numpy loop is used instead
+    lib.tt_passage.argtypes = [ctypes.POINTER(_CProblem), ctypes.POINTER(_COutput)]
+    lib.tt_passage.restype = ctypes.c_int
+    return lib
+
+
+_KERNEL = _load_kernel()
+
+
+def kernel_available() -> bool:
+    """True when the compiled stepping kernel is built and matches this module."""
+    return _KERNEL is not None
+
+
+available = kernel_available
+
+
+def _diagonals(ab: np.ndarray, bw: int) -> np.ndarray:
+    """All 2bw+1 diagonals of a symmetric matrix given in LAPACK upper banded form:
+    ``Ad[d, i] = A[i, i + d - bw]`` (zero outside the matrix)."""
+    n = ab.shape[1]
+    Ad = np.zeros((2 * bw + 1, n))
+    for d in range(2 * bw + 1):
+        k = d - bw
+        if k >= 0:
+            Ad[d, : n - k] = ab[bw - k, k:]  # A[i, i+k] = ab[bw - k, i + k]
+        else:
+            Ad[d, -k:] = ab[bw + k, -k:]  # A[i, i+k] = A[i+k, i] = ab[bw + k, i]
+    return Ad
+
+
+def _ldl_layout(U_ab: np.ndarray, bw: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """L D L^T factor of A = U^T U (U upper banded, LAPACK form) in the kernel's layout."""
+    n = U_ab.shape[1]
+    diag = U_ab[bw]
+    Lcol = np.zeros((n, bw))  # Lcol[j, k] = L[j, j - bw + k] = U[i, j] / U[i, i], i = j - bw + k
+    Lrow = np.zeros((n, bw))  # Lrow[i, k] = L[i + 1 + k, i] = U[i, i + 1 + k] / U[i, i]
+    for k in range(bw):
+        off = bw - k  # j - i
+        j = np.arange(off, n)
+        Lcol[j, k] = U_ab[bw - off, j] / diag[j - off]
+        i = np.arange(0, n - (k + 1))
+        Lrow[i, k] = U_ab[bw - (k + 1), i + k + 1] / diag[i]
+    return Lcol, Lrow, 1.0 / diag**2
+
+
+def _split_layout(A: sp.spmatrix, bw: int) -> dict:
+    """The kernel's split factor of A (see ``split_solve`` in _kernel.c).
+
+    Domain 1 = DOFs [0, m), separator [m, m + bw), domain 2 = [m + bw, n) in reversed order.
+    """
+    A = sp.csr_matrix(A)
+    n = A.shape[0]
+    m = (n - bw) // 2
+    n2 = n - m - bw
+    sep = slice(m, m + bw)
+    out = {"m": m, "n2": n2}
+    schur = A[sep, sep].toarray()
+    for tag, blk, coup in (
+        ("1", A[:m, :m], A[:m, sep].toarray()),
+        ("2", A[m + bw :, m + bw :][::-1, ::-1], A[m + bw :, sep].toarray()[::-1]),
+    ):
+        nb = blk.shape[0]
+        ab = np.zeros((bw + 1, nb))
+        coo = sp.triu(blk).tocoo()
+        ab[bw + coo.row - coo.col, coo.col] = coo.data
+        U = cholesky_banded(ab, lower=False)
+        Lcol, Lrow, Dinv = _ldl_layout(U, bw)
+        out["Lcol" + tag], out["Lrow" + tag], out["Dinv" + tag] = Lcol, Lrow, Dinv
+        # last bw x bw block of the unit lower L: L[i, j] = U[j, i] / U[j, j]
+        last = np.arange(nb - bw, nb)
+        Lb = np.eye(bw)
+        for a_, i in enumerate(last):
+            for b_, j in enumerate(last[:a_]):
+                Lb[a_, b_] = U[bw + j - i, i] / U[bw, j]
+        # X^T = D_b^-1 L_b^-1 A_b,sep  (only the last bw rows of the coupling are nonzero)
+        y = np.linalg.solve(Lb, coup[nb - bw :])
+        out["X" + tag] = np.ascontiguousarray((Dinv[nb - bw :, None] * y).T)
+        schur -= coup.T @ cho_solve_banded((U, False), coup)
+    Cs = np.linalg.cholesky(schur)
+    out["Ls"] = Cs / np.diag(Cs)[None, :]
+    out["Dsinv"] = 1.0 / np.diag(Cs) ** 2
+    return out
+
+
+def run(P: Problem) -> dict:
+    """Run the stepping loop on ``P`` in the C kernel; the same dict as :func:`.numpy_loop.run_numpy`."""
+    track = P.track
+    factors = P.shared if P.shared is not None else step_factors(track, P.dt, P.alpha)
+    if P.cols is None:
+        P.win_lo, P.cols, P.W = factors.columns_for(track, np.unique(P.edof))
+    keep = []  # keep every array alive while C runs
+
+    def dptr(x):
+        x = np.ascontiguousarray(x, dtype=np.float64)
+        if x.size == 0:
+            x = np.zeros(1)
+        keep.append(x)
+        return x.ctypes.data_as(_dp)
+
+    def iptr(x):
+        x = np.ascontiguousarray(x, dtype=np.int32)
+        if x.size == 0:
+            x = np.zeros(1, dtype=np.int32)
+        keep.append(x)
+        return x.ctypes.data_as(_ip)
+
+    cfg = track.config
+    seat_dof = track.rail_w[track.sleeper_node]
+    if factors.split is None:
+        factors.split = _split_layout(P.A_t, P.bw)
+    split = factors.split
+    Ccoo = track.C.tocoo()
+    Ccoo = Ccoo if Ccoo.nnz else sp.coo_matrix(([0.0], ([0], [0])), shape=track.C.shape)
+    prob = _CProblem(
+        n=P.n, bw=P.bw, Kd=dptr(_diagonals(P.K_ab, P.bw)), cnnz=Ccoo.nnz,
+        ci=iptr(Ccoo.row), cj=iptr(Ccoo.col), cv=dptr(Ccoo.data),
+        m=split["m"], n2=split["n2"], **{k: dptr(v) for k, v in split.items() if k not in ("m", "n2")},
+        W=P.W, win_lo=iptr(P.win_lo), cols=dptr(P.cols),
+        nv=P.nv, Avinv=dptr(P.Avinv), Kv=dptr(P.Kv), Cv=dptr(P.Cv), gv=dptr(P.gv),
+        nw=P.nw, wheel_dof=iptr(P.wheel_dof),
+        nsteps=P.nsteps, edof=iptr(P.edof), shp=dptr(P.shp), eta=dptr(P.eta), gloc=dptr(P.gloc),
+        Fpresc=dptr(P.Fpresc), CH=P.CH, alpha=P.alpha, beta=P.beta, gamma=P.gamma, dt=P.dt,
+        tol=P.tol, maxit=P.maxit, ns=track.sleeper_x_m.size if P.envelopes else 0, sl_dof=iptr(track.sleeper_dof),
+        bl_dof=iptr(track.ballast_dof), seat_dof=iptr(seat_dof),
+        kp=cfg.pad_stiffness_n_per_m, cp=cfg.pad_damping_ns_per_m,
+        nn=track.node_x_m.size if P.envelopes else 0, node_dof=iptr(track.rail_w), nmon=P.mon_dof.size,
+        mon_dof=iptr(P.mon_dof),
+    )
+    out = alloc_out(P)
+    state = {
+        "u": P.u0.copy(), "v": P.v0.copy(), "a": P.a0.copy(),
+        "q": P.q0.copy() if P.nv else np.zeros(1),
+        "qd": P.qd0.copy() if P.nv else np.zeros(1),
+        "qdd": P.qdd0.copy() if P.nv else np.zeros(1), "F": P.F0.copy(),
+    }
+    res = _COutput(**{k: dptr(x) for k, x in {**state, **out}.items()})
+    # dptr copied nothing for contiguous float64 arrays, so `state`/`out` see the results
+    rc = _KERNEL.tt_passage(ctypes.byref(prob), ctypes.byref(res))
+    if rc < -1:
+        raise RuntimeError(f"passage kernel failed to start (code {rc})")
+    out.update(status=res.status, fail_step=res.fail_step, newton_total=res.newton_total,
+               newton_max=res.newton_max)
+    if not P.nv:
+        state["q"] = state["qd"] = state["qdd"] = np.zeros(0)
+    out["state"] = state
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# public entry points
