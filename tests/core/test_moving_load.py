@@ -13,7 +13,7 @@ import pytest
 
 from track_twin.core.integrator import IntegrationConfig
 from track_twin.core.passage import (
-    MovingForces,
+    ConstantLoads,
     PassageConfig,
     kernel_available,
     run_passage,
@@ -114,7 +114,7 @@ def _paper_passage(elements_per_bay=4, dt=1e-4, boundary="free", backend="auto")
     track = Track(TrackConfig(elements_per_bay=elements_per_bay, boundary=boundary))
     return run_passage(
         track,
-        MovingForces(P),
+        ConstantLoads(P),
         passage=PassageConfig(speed_m_s=100.0, start_x_m=10.0, end_x_m=80.0),
         integration=IntegrationConfig(dt_s=dt),
         backend=backend,
@@ -160,7 +160,7 @@ def _window_d(boundary, margin):
     length = round((70.0 + 2 * margin) / 0.6) * 0.6  # a whole number of bays
     track = Track(TrackConfig(length_m=length, boundary=boundary))
     res = run_passage(
-        track, MovingForces(P),
+        track, ConstantLoads(P),
         passage=PassageConfig(speed_m_s=100.0, start_x_m=margin, end_x_m=70.0 + margin,
                               monitor_x_m=()),
         integration=IntegrationConfig(dt_s=1e-4),
@@ -243,7 +243,7 @@ def _short_passage(backend):
     track = Track(TrackConfig(length_m=30.0))
     return run_passage(
         track,
-        MovingForces([P, 0.8 * P], [0.0, -2.5]),
+        ConstantLoads([P, 0.8 * P], [0.0, -2.5]),
         passage=PassageConfig(speed_m_s=100.0, start_x_m=10.0, end_x_m=16.0, monitor_x_m=(12.0, 13.0)),
         integration=IntegrationConfig(dt_s=1e-4),
         backend=backend,
@@ -284,7 +284,7 @@ def test_c_kernel_matches_numpy_reference():
 @pytest.mark.parametrize("backend", ["auto", "numpy"])
 def test_track_response_of_constant_forces_equals_run_passage(backend):
     """``track_response`` given the moving forces' positions and constant values reproduces
-    ``run_passage(MovingForces)`` (same loop, same start from static equilibrium): every
+    ``run_passage(ConstantLoads)`` (same loop, same start from static equilibrium): every
     output to 1e-14 relative (measured: identical)."""
     ref = _short_passage(backend)
     res = track_response(

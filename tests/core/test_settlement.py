@@ -15,7 +15,7 @@ from track_twin.core.settlement import (
     GuerinLaw,
     SatoLaw,
     SettlementConfig,
-    SettlementState,
+    AccumulatedSettlement,
     ShentonLaw,
     WithConsolidation,
     guerin_alpha_si,
@@ -72,7 +72,7 @@ def test_guerin_constant_deflection_is_n_alpha_d_beta(name):
     law = GuerinLaw.from_set(name)
     n = 1.0e6
     expected_m = n * alpha * (D_M * 1e3) ** beta / 1e3  # computed in the law's mm units
-    state = SettlementState.initial(D_M.size)
+    state = AccumulatedSettlement.initial(D_M.size)
     for dn in [50_000.0] * 20:
         state = state.advanced(dn, law.settle(D_M, dn, state))
     np.testing.assert_allclose(state.tau_m, expected_m, rtol=1e-9, atol=0.0)
@@ -85,7 +85,7 @@ def test_contract_accumulation_matches_closed_form(name):
     rng = np.random.default_rng(7)
     blocks = rng.uniform(1.0, 1.0e5, size=40)
     blocks[0] = 3.0  # a tiny first block exercises the steep start of the N-laws
-    state = SettlementState.initial(D_M.size)
+    state = AccumulatedSettlement.initial(D_M.size)
     for dn in blocks:
         inc = law.settle(D_M, dn, state)
         assert np.all(inc >= 0.0)
@@ -103,7 +103,7 @@ def test_contract_rate_is_derivative_of_closed_form(name):
     n, h = 2.0e5, 2.0e3
     d = D_M[1:]
     fd = (law.closed_form(d, n + h) - law.closed_form(d, n - h)) / (2 * h)
-    np.testing.assert_allclose(law.rate(d, SettlementState(n, np.zeros(d.size))), fd, rtol=1e-4)
+    np.testing.assert_allclose(law.rate(d, AccumulatedSettlement(n, np.zeros(d.size))), fd, rtol=1e-4)
 
 
 def test_consolidation_closed_form_by_hand():
@@ -142,7 +142,7 @@ def test_no_settlement_without_downward_deflection():
 def test_settlement_never_decreases(law_index, d_mm, blocks):
     """Any law, any deflections (the loop changes them between blocks), any blocks: τ grows."""
     law = list(LAWS.values())[law_index]
-    state = SettlementState.initial(len(d_mm))
+    state = AccumulatedSettlement.initial(len(d_mm))
     d = np.asarray(d_mm) * 1e-3
     for k, dn in enumerate(blocks):
         d_k = np.roll(d, k) * (1.0 + 0.1 * k)  # a different deflection every block

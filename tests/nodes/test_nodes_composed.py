@@ -145,10 +145,10 @@ def test_params_file_names_every_declared_parameter():
     from track_twin.nodes.recorder import RecorderConfig
     from track_twin.nodes.settlement_accumulator import AccumulatorParams
     from track_twin.nodes.track_response import ResponseParams
-    from track_twin.nodes.train_passage import PassageParams
+    from track_twin.nodes.train_passage import TrainPassageParams
 
     params = yaml.safe_load((ROOT / "config" / "track_twin.params.yaml").read_text())
-    tables = {"settlement_accumulator": AccumulatorParams, "train_passage": PassageParams,
+    tables = {"settlement_accumulator": AccumulatorParams, "train_passage": TrainPassageParams,
               "track_response": ResponseParams, "irregularity_monitor": MonitorParams}
     assert set(params) == {*tables, "recorder", "player"}
     for node, cls in tables.items():

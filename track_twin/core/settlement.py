@@ -59,7 +59,7 @@ __all__ = [
     "SatoLaw",
     "SettlementConfig",
     "SettlementLaw",
-    "SettlementState",
+    "AccumulatedSettlement",
     "ShentonLaw",
     "WithConsolidation",
     "guerin_alpha_si",
@@ -70,7 +70,7 @@ __all__ = [
 # state
 # --------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
-class SettlementState:
+class AccumulatedSettlement:
     """Accumulated loading of a section: cycles applied and settlement per sleeper.
 
     Attributes
@@ -85,13 +85,13 @@ class SettlementState:
     tau_m: np.ndarray = field(repr=False)
 
     @classmethod
-    def initial(cls, n_sleepers: int) -> "SettlementState":
+    def initial(cls, n_sleepers: int) -> "AccumulatedSettlement":
         """The unloaded state: N = 0, τ = 0 at ``n_sleepers`` sleepers."""
         return cls(0.0, np.zeros(int(n_sleepers)))
 
-    def advanced(self, n_cycles: float, increment_m: np.ndarray) -> "SettlementState":
+    def advanced(self, n_cycles: float, increment_m: np.ndarray) -> "AccumulatedSettlement":
         """The state after ``n_cycles`` more cycles that settled by ``increment_m`` (m)."""
-        return SettlementState(self.cycles + float(n_cycles), self.tau_m + increment_m)
+        return AccumulatedSettlement(self.cycles + float(n_cycles), self.tau_m + increment_m)
 
 
 def _deflection(d_m) -> np.ndarray:
@@ -123,7 +123,7 @@ class SettlementLaw(ABC):
     name: str = ""
 
     @abstractmethod
-    def rate(self, d_m, state: SettlementState | None = None) -> np.ndarray:
+    def rate(self, d_m, state: AccumulatedSettlement | None = None) -> np.ndarray:
         r"""Settlement rate :math:`d\tau/dN` in m/cycle at the state's cycle count.
 
         Parameters
@@ -135,7 +135,7 @@ class SettlementLaw(ABC):
         """
 
     @abstractmethod
-    def settle(self, d_m, n_cycles: float, state: SettlementState | None = None) -> np.ndarray:
+    def settle(self, d_m, n_cycles: float, state: AccumulatedSettlement | None = None) -> np.ndarray:
         r"""Settlement increment over ``n_cycles`` more cycles at constant ``d_m``, m (≥ 0).
 
         Parameters

@@ -33,7 +33,7 @@ from rclpy.node import Node
 from ..core.errors import ConfigError, InputError
 from ..core.params import Config, param
 from ..core.settlement_loop import STOP_ITERATIONS, STOP_N_MAX, STOP_Y_MAX, SettlementAccumulator
-from ..core.settlement import SettlementState as CoreState
+from ..core.settlement import AccumulatedSettlement
 from .common import float64_array, header, load_setup, node_main, publisher_qos, time_msg
 from .diagnostics import DiagnosticsPublisher, Level
 from .params import ConfigParameters
@@ -112,7 +112,7 @@ class SettlementAccumulatorNode(Node):
         """(Re)start from the initial geometry at N = ``load_cycles``; publish it."""
         self.acc = SettlementAccumulator(self.config, self.setup.law, self._sleeper_x.size)
         if load_cycles:
-            self.acc.state = CoreState(float(load_cycles), np.zeros(self._sleeper_x.size))
+            self.acc.state = AccumulatedSettlement(float(load_cycles), np.zeros(self._sleeper_x.size))
         self.iteration, self._pending, self._settlement = 0, {}, None
         self.state = "running"
         self._publish_geometry(self._level0.copy(), no_passage=False)

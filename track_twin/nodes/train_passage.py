@@ -23,11 +23,11 @@ from .common import float64_array, header, level_on_grid, load_setup, node_main,
 from .diagnostics import DiagnosticsPublisher, Level
 from .params import ConfigParameters
 
-__all__ = ["PassageParams", "TrainPassageNode", "main"]
+__all__ = ["TrainPassageParams", "TrainPassageNode", "main"]
 
 
 @dataclass(frozen=True)
-class PassageParams(Config):
+class TrainPassageParams(Config):
     """ROS parameters of train_passage (no prefix)."""
 
     config_file: str = param("", unit="-", doc="scenario YAML (track, vehicle, traffic, profile); '' = the paper's case")
@@ -44,7 +44,7 @@ class TrainPassageNode(Node):
         super().__init__(node_name, **kwargs)
         from track_twin_msgs.msg import TrackGeometry, TrainPassage, VehicleState
 
-        self._params = ConfigParameters(self, PassageParams, read_only=("config_file",))
+        self._params = ConfigParameters(self, TrainPassageParams, read_only=("config_file",))
         self.setup = setup if setup is not None else load_setup(self._params.config.config_file)
         self._Passage, self._State = TrainPassage, VehicleState
         self._pub = self.create_publisher(TrainPassage, "train/passage", publisher_qos("train/passage", qos))

@@ -42,7 +42,7 @@ factors, cached per track), :mod:`.numpy_loop` and :mod:`.kernel` (the stepping 
 May import numpy, scipy, the standard library and the rest of :mod:`track_twin.core`.
 """
 
-from .config import MovingForces, PassageConfig, VehicleLike
+from .config import ConstantLoads, PassageConfig, VehicleLike
 from .kernel import kernel_available
 from .result import PassageResult
 from .run import run_passage, track_response
@@ -50,7 +50,7 @@ from .run import run_passage, track_response
 __all__ = [
     "PassageConfig",
     "VehicleLike",
-    "MovingForces",
+    "ConstantLoads",
     "PassageResult",
     "run_passage",
     "track_response",

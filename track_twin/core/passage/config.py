@@ -10,7 +10,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..params import Config, param
 
-__all__ = ["PassageConfig", "VehicleLike", "MovingForces"]
+__all__ = ["PassageConfig", "VehicleLike", "ConstantLoads"]
 
 
 @dataclass(frozen=True)
@@ -56,8 +56,10 @@ class VehicleLike(Protocol):
 
 
 @dataclass(frozen=True)
-class MovingForces:
-    """The moving-force model: constant loads (N, down) at fixed offsets, no vehicle DOFs."""
+class ConstantLoads:
+    """Constant wheel loads (N, down) at fixed offsets and no vehicle DOFs: what a passage
+    runs for the moving-force model (``vehicles.moving_force`` builds the equivalent
+    :class:`~track_twin.core.vehicles.VehicleModel` from a preset)."""
 
     static_wheel_loads_n: np.ndarray
     wheel_offsets_m: np.ndarray = field(default_factory=lambda: np.zeros(1))

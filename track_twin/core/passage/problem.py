@@ -15,7 +15,7 @@ import scipy.sparse as sp
 from ..integrator import IntegrationConfig, hht_coefficients
 from ..track import Track
 from . import kernel
-from .config import MovingForces
+from .config import ConstantLoads
 from .factors import StepFactors, dof_period, step_factors
 from .numpy_loop import run_numpy
 from .start import ahead_taper, behind_taper, moving_start, ramp, static_start, vehicle_follower, vehicle_on
@@ -182,7 +182,7 @@ def run_in(track: Track, wheel_x, dt, F0, integration, run_in_m, shared):
     s = np.arange(nsteps + 1) * speed * dt
     xs = x0[None, :] + m * a - s[::-1, None]
     forces = F0[None, :] * ramp(s, _RAMP_FRAC * run_in_m)[:, None]
-    P = prepare(track, MovingForces(np.maximum(F0, 0.0)), xs, np.zeros_like(xs), forces,
+    P = prepare(track, ConstantLoads(np.maximum(F0, 0.0)), xs, np.zeros_like(xs), forces,
                  integration, 0.0, (), run_in_m=0.0, shared=shared)
     P.envelopes = False
     out = kernel.run(P) if kernel.available() else run_numpy(P)

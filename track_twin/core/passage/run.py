@@ -11,7 +11,7 @@ from ..errors import ConfigError, InputError
 from ..integrator import IntegrationConfig
 from ..track import Track
 from . import kernel
-from .config import MovingForces, PassageConfig
+from .config import ConstantLoads, PassageConfig
 from .numpy_loop import run_numpy
 from .problem import Problem, monitor_sleepers, prepare
 from .result import PassageResult
@@ -57,8 +57,8 @@ def run_passage(
     Parameters
     ----------
     track : Track
-    vehicle : VehicleLike or MovingForces
-        Vehicle model; a :class:`MovingForces` (or any model without DOFs) applies its
+    vehicle : VehicleLike or ConstantLoads
+        Vehicle model; a :class:`ConstantLoads` (or any model without DOFs) applies its
         ``static_wheel_loads_n`` as constant moving forces.
     passage, integration : configs
     hertz_coefficient : float
@@ -196,7 +196,7 @@ def track_response(
         raise InputError("wheel positions and forces must be (steps + 1, wheels) arrays of one shape")
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(F))):
         raise InputError("wheel positions and forces must be finite")
-    P = prepare(track, MovingForces(np.maximum(F[0], 0.0)), x, np.zeros_like(x), F,
+    P = prepare(track, ConstantLoads(np.maximum(F[0], 0.0)), x, np.zeros_like(x), F,
                  integration, 0.0, monitor_x_m, run_in_m=run_in_m)
     dt = integration.dt_s
     t = np.arange(x.shape[0]) * dt

@@ -9,7 +9,7 @@ from typing import Callable
 import numpy as np
 
 from ..errors import InputError
-from ..settlement import SettlementLaw, SettlementState
+from ..settlement import SettlementLaw, AccumulatedSettlement
 from .config import STOP_N_MAX, STOP_Y_MAX, PredictionConfig
 
 __all__ = ["SettlementAccumulator", "StepResult"]
@@ -86,7 +86,7 @@ class SettlementAccumulator:
     def __init__(self, config: PredictionConfig, law: SettlementLaw, n_sleepers: int):
         self.config = config
         self.law = law
-        self.state = SettlementState.initial(n_sleepers)
+        self.state = AccumulatedSettlement.initial(n_sleepers)
         self.stop_reason: str | None = None
         self._previous: tuple[np.ndarray, float] | None = None  # (d, ΔN) of the last block
 
@@ -191,7 +191,7 @@ class SettlementAccumulator:
         n_new = self.cycles + dn
         if dn == self.config.n_max - self.cycles:
             n_new = self.config.n_max  # exact, free of round-off
-        self.state = SettlementState(n_new, self.state.tau_m + inc)
+        self.state = AccumulatedSettlement(n_new, self.state.tau_m + inc)
         if float(np.max(self.state.tau_m)) >= self.config.y_max:
             self.stop_reason = STOP_Y_MAX
         elif self.cycles >= self.config.n_max:
