@@ -7,10 +7,10 @@ import pytest
 
 from track_twin.core.errors import InputError
 from track_twin.core.settlement_loop import PredictionConfig, run_prediction
+from track_twin.scenario.figures import save
 from track_twin.scenario.prediction_figures import (
     contact_force_figure,
     profile_evolution_figure,
-    save,
     settlement_at_points_figure,
     settlement_vs_cycles_figure,
 )

@@ -12,7 +12,8 @@ from track_twin.cli.api import to_json
 from track_twin.core.errors import ConfigError
 from track_twin.core.sweep import run_sweep
 from track_twin.scenario.assemble import build_scenario
-from track_twin.scenario.speed_sweep import daf_figure, force_history_figure, save, scenario_sweep, sweep_figure
+from track_twin.scenario.figures import save
+from track_twin.scenario.speed_sweep import daf_figure, force_history_figure, scenario_sweep, sweep_figure
 
 
 def _fake(speed_kmh, seed, ok=True):

@@ -7,7 +7,8 @@ iteration 0, or fewer cycles than the last, starts a new one).  The cycles at wh
 and intervention limits are reached: interpolated in the history when already reached (the same
 rule as ``track-twin predict``, :func:`~track_twin.core.settlement_loop.crossing_cycles`), else
 extrapolated along the D1 trend (least-squares slope over the last ``trend_window``
-geometries) when it worsens; dates from the traffic rate.  Publishes ``track/quality``
+geometries) when it worsens; dates from the traffic rate and the start date (none without
+the start date: the same config gives the same bag on any day).  Publishes ``track/quality``
 (latched) and ``/diagnostics``: one status per segment (OK / WARN at AL / ERROR at IL or IAL)
 and ``irregularity_monitor: quality``.
 
@@ -28,7 +29,7 @@ from rclpy.node import Node
 from ..core.en13848 import CLASSES, evaluate
 from ..core.errors import TrackTwinError
 from ..core.params import Config, param
-from ..core.settlement_loop import crossing_cycles
+from ..core.settlement_loop import crossing_cycles, crossing_date
 from ..core.profile import Profile
 from .common import header, load_setup, node_main, publisher_qos
 from .diagnostics import DiagnosticsPublisher, Level
@@ -46,7 +47,7 @@ class MonitorParams(Config):
     config_file: str = param("", unit="-", doc="scenario YAML (quality, line speed, traffic rate); '' = the paper's case")
     line_speed_kmh: float | None = param(None, unit="km/h", doc="line speed selecting the limits (default: the config's)", gt=0.0)
     traffic_rate: float | None = param(None, unit="axles/day", doc="axle passages per day for dates (default: prediction.traffic_rate)", gt=0.0)
-    start_date: str | None = param(None, unit="-", doc="date of N = 0, ISO YYYY-MM-DD (default: prediction.start_date, else today)")
+    start_date: str | None = param(None, unit="-", doc="date of N = 0, ISO YYYY-MM-DD (default: prediction.start_date; none: no dates)")
     trend_window: int = param(2, unit="-", doc="geometries in the least-squares D1 trend", ge=2, le=100000)
 
     def validate(self) -> None:
@@ -86,7 +87,6 @@ class IrregularityMonitorNode(Node):
         self._sub = self.create_subscription(TrackGeometry, "track/geometry", self._on_geometry,
                                              publisher_qos("track/geometry", qos))
         self._diag = DiagnosticsPublisher(self)
-        self._today = dt.date.today().isoformat()
         self.history: list[tuple[float, float]] = []  # (N, D1 max m) of the current run
 
     def _on_geometry(self, geo: Any) -> None:
@@ -113,13 +113,11 @@ class IrregularityMonitorNode(Node):
         return float(np.polyfit(pts[:, 0], pts[:, 1], 1)[0])
 
     def _date(self, cycles: float) -> str:
+        """ISO date of ``cycles`` from the traffic rate and start date ('' without either)."""
         cfg = self.setup.config
         p = self._params.config
-        rate = p.traffic_rate or cfg.traffic_rate
-        if rate is None or not math.isfinite(cycles):
-            return ""
-        start = dt.date.fromisoformat(p.start_date or cfg.start_date or self._today)
-        return (start + dt.timedelta(days=cycles / rate)).isoformat()
+        _, date = crossing_date(cycles, p.traffic_rate or cfg.traffic_rate, p.start_date or cfg.start_date)
+        return date or ""
 
     def _publish(self, geo: Any, rep: Any, speed_kmh: float) -> None:
         Q = self._Quality

@@ -10,7 +10,6 @@ serve both — and a test can hold the two together.
 
 from __future__ import annotations
 
-import datetime as dt
 from pathlib import Path
 from typing import Any
 
@@ -18,20 +17,9 @@ import numpy as np
 
 from ..bag import BagReader
 from ..core.errors import InputError
-from ..core.settlement_loop import (
-    STOP_ITERATIONS,
-    STOP_N_MAX,
-    STOP_Y_MAX,
-    IterationRecord,
-    LimitCrossing,
-    PredictionResult,
-    crossing_cycles,
-)
+from ..core.settlement_loop import STOP_REASONS, IterationRecord, PredictionResult, limit_crossing
 
 __all__ = ["BagRun", "read_run"]
-
-_REASONS = {"y_max": STOP_Y_MAX, "n_max": STOP_N_MAX, "max_iterations": STOP_ITERATIONS}
-
 
 class BagRun:
     """The decoded twin messages of one run, by iteration."""
@@ -93,19 +81,13 @@ class BagRun:
                 deflection_m=d, max_contact_force_n=forces, level_m=np.asarray(g.level_m, dtype=float),
             ))
         fs = self.final_settlement
-        stop = _REASONS.get(fs.stop_reason, fs.stop_reason) if fs is not None and fs.stop else "not finished"
-        crossings = []
+        stop = STOP_REASONS.get(fs.stop_reason, fs.stop_reason) if fs is not None and fs.stop else "not finished"
         history_n = [r.load_cycles for r in records]
-        for metric, by_level in setup.limits().items():
-            for level, lim in by_level.items():
-                values = [r.metrics.get(metric, np.nan) for r in records]
-                n_star = crossing_cycles(history_n, values, lim)
-                days = date = None
-                if n_star is not None and cfg.traffic_rate is not None:
-                    days = n_star / cfg.traffic_rate
-                    if cfg.start_date is not None:
-                        date = (dt.date.fromisoformat(cfg.start_date) + dt.timedelta(days=days)).isoformat()
-                crossings.append(LimitCrossing(metric, level, lim, n_star, days, date))
+        crossings = [
+            limit_crossing(metric, level, lim, history_n, [r.metrics.get(metric, np.nan) for r in records],
+                           cfg.traffic_rate, cfg.start_date)
+            for metric, by_level in setup.limits().items() for level, lim in by_level.items()
+        ]
         tau = records[-1].tau_m
         return PredictionResult(
             load_cycles=records[-1].load_cycles, iterations=sum(1 for s in self.settlement.values() if s.delta_cycles > 0),

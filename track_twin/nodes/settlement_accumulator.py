@@ -32,16 +32,13 @@ from rclpy.node import Node
 
 from ..core.errors import ConfigError, InputError
 from ..core.params import Config, param
-from ..core.settlement_loop import STOP_ITERATIONS, STOP_N_MAX, STOP_Y_MAX, SettlementAccumulator
+from ..core.settlement_loop import STOP_CODES, STOP_ITERATIONS, SettlementAccumulator
 from ..core.settlement import AccumulatedSettlement
 from .common import float64_array, header, load_setup, node_main, publisher_qos, time_msg
 from .diagnostics import DiagnosticsPublisher, Level
 from .params import ConfigParameters
 
-__all__ = ["AccumulatorParams", "SettlementAccumulatorNode", "STOP_CODES", "main"]
-
-#: Engine stop reason -> SettlementState.stop_reason.
-STOP_CODES = {STOP_Y_MAX: "y_max", STOP_N_MAX: "n_max", STOP_ITERATIONS: "max_iterations"}
+__all__ = ["AccumulatorParams", "SettlementAccumulatorNode", "main"]
 
 
 @dataclass(frozen=True)

@@ -7,36 +7,26 @@ returns the figure; :func:`save` writes it.
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Mapping, Sequence
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from ..core.errors import InputError
 from ..core.settlement_loop import PredictionResult
+from .figures import new_figure
 
 __all__ = [
     "contact_force_figure",
     "profile_evolution_figure",
-    "save",
     "settlement_at_points_figure",
     "settlement_vs_cycles_figure",
 ]
 
 
 def _figure(size=(8.0, 4.5)) -> tuple[Figure, object]:
-    fig = Figure(figsize=size, layout="constrained")
-    FigureCanvasAgg(fig)
+    fig = new_figure(size)
     return fig, fig.add_subplot(1, 1, 1)
-
-
-def save(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
-    """Write ``fig`` to ``path`` (format from the suffix) and return the path."""
-    p = Path(path)
-    fig.savefig(p, dpi=dpi)
-    return p
 
 
 def _pick(result: PredictionResult, iterations: Sequence[int] | None, count: int):

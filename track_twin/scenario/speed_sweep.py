@@ -12,18 +12,17 @@ different, rescaled track per speed.  Figures: :func:`daf_figure` (the paper's F
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from ..core.errors import ConfigError
 from ..core.sweep import DEFAULT_SPEEDS_KMH, ProgressFn, SweepResult, run_sweep
 from .assemble import build_scenario
+from .figures import new_figure
 
-__all__ = ["DEFAULT_SPEEDS_KMH", "scenario_sweep", "daf_figure", "force_history_figure", "sweep_figure", "save"]
+__all__ = ["DEFAULT_SPEEDS_KMH", "scenario_sweep", "daf_figure", "force_history_figure", "sweep_figure"]
 
 
 
@@ -139,31 +138,22 @@ def _draw_forces(ax, result: SweepResult, speeds_kmh: Sequence[float] | None) ->
 
 def daf_figure(result: SweepResult) -> Figure:
     """Dynamic amplification vs speed: realisations, envelope and mean (paper Fig. 15)."""
-    fig = Figure(figsize=(8.0, 4.5), layout="constrained")
-    FigureCanvasAgg(fig)
+    fig = new_figure()
     _draw_daf(_axes(fig)[0], result)
     return fig
 
 
 def force_history_figure(result: SweepResult, speeds_kmh: Sequence[float] | None = None) -> Figure:
     """Contact force vs position of the first realisation at some speeds (paper Fig. 14)."""
-    fig = Figure(figsize=(8.0, 4.5), layout="constrained")
-    FigureCanvasAgg(fig)
+    fig = new_figure()
     _draw_forces(_axes(fig)[0], result, speeds_kmh)
     return fig
 
 
 def sweep_figure(result: SweepResult, speeds_kmh: Sequence[float] | None = None) -> Figure:
     """Both panels in one figure: Fig. 15 above, Fig. 14 below."""
-    fig = Figure(figsize=(8.0, 8.0), layout="constrained")
-    FigureCanvasAgg(fig)
+    fig = new_figure((8.0, 8.0))
     a, b = _axes(fig, 2)
     _draw_daf(a, result)
     _draw_forces(b, result, speeds_kmh)
     return fig
-
-
-def save(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
-    p = Path(path)
-    fig.savefig(p, dpi=dpi)
-    return p

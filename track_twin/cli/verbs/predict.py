@@ -89,10 +89,10 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _figures(setup, result, out: Path) -> dict[str, Path]:
+    from ...scenario.figures import save
     from ...scenario.prediction_figures import (
         contact_force_figure,
         profile_evolution_figure,
-        save,
         settlement_vs_cycles_figure,
     )
 
@@ -145,7 +145,8 @@ def _run_many(args: argparse.Namespace, config: dict) -> int:
         lines.append(f"  {r['speed_kmh']:10.0f}  {seed:>4}  {r['load_cycles']:12,.0f}  "
                      f"{r['max_settlement_m'] * 1e3:6.3f}  {r['mean_settlement_m'] * 1e3:7.3f}  {r['stop_reason']}")
     if args.out:
-        from ...scenario.prediction_figures import save, settlement_at_points_figure, settlement_vs_cycles_figure
+        from ...scenario.figures import save
+        from ...scenario.prediction_figures import settlement_at_points_figure, settlement_vs_cycles_figure
         from ...scenario.outputs import write_outputs
 
         first = {f"{v:.0f} km/h": r for v, s, r in runs if s in (None, 0)}

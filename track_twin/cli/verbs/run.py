@@ -112,7 +112,8 @@ def _failed(outcome: Any, bag: Path, out: Path) -> int:
 
 def _report(args: argparse.Namespace, setup: Any, outcome: Any, bag: Path, out: Path) -> int:
     t0 = time.monotonic()
-    from ...scenario.prediction_figures import contact_force_figure, profile_evolution_figure, save, settlement_vs_cycles_figure
+    from ...scenario.figures import save
+    from ...scenario.prediction_figures import contact_force_figure, profile_evolution_figure, settlement_vs_cycles_figure
     from ...nodes.run_report import read_run
     from ...scenario.outputs import write_outputs
 

@@ -50,7 +50,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     # the figure module imports matplotlib: only when this verb runs (every CLI call builds
     # every verb's parser)
-    from ...scenario.speed_sweep import daf_figure, force_history_figure, save, scenario_sweep, sweep_figure
+    from ...scenario.figures import save
+    from ...scenario.speed_sweep import daf_figure, force_history_figure, scenario_sweep, sweep_figure
 
     if args.vehicle is not None and args.vehicle not in vehicle_names():
         raise ConfigError(f"unknown vehicle `{args.vehicle}` (choices: {', '.join(vehicle_names())})")

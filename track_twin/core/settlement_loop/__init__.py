@@ -39,9 +39,12 @@ numpy, the standard library and the rest of :mod:`track_twin.core`.
 """
 
 from .accumulator import SettlementAccumulator, StepResult
-from .config import SCHEMES, SHARE_TOLERANCE, STOP_ITERATIONS, STOP_N_MAX, STOP_Y_MAX, PredictionConfig, TrafficComponent
+from .config import (
+    SCHEMES, SHARE_TOLERANCE, STOP_CODES, STOP_ITERATIONS, STOP_N_MAX, STOP_REASONS, STOP_Y_MAX, PredictionConfig,
+    TrafficComponent,
+)
 from .engine import run_prediction
-from .records import IterationRecord, LimitCrossing, PredictionResult, crossing_cycles
+from .records import IterationRecord, LimitCrossing, PredictionResult, crossing_cycles, crossing_date, limit_crossing
 
 __all__ = [
     "IterationRecord",
@@ -52,10 +55,14 @@ __all__ = [
     "StepResult",
     "TrafficComponent",
     "crossing_cycles",
+    "crossing_date",
+    "limit_crossing",
     "run_prediction",
     "STOP_Y_MAX",
     "STOP_N_MAX",
     "STOP_ITERATIONS",
+    "STOP_CODES",
+    "STOP_REASONS",
     "SCHEMES",
     "SHARE_TOLERANCE",
 ]

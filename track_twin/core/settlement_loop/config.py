@@ -13,11 +13,15 @@ import numpy as np
 from ..errors import ConfigError
 from ..params import Config, ParamSpec, _kind, param
 
-__all__ = ["PredictionConfig", "TrafficComponent", "STOP_Y_MAX", "STOP_N_MAX", "STOP_ITERATIONS", "SCHEMES", "SHARE_TOLERANCE"]
+__all__ = ["PredictionConfig", "TrafficComponent", "STOP_Y_MAX", "STOP_N_MAX", "STOP_ITERATIONS", "STOP_CODES", "STOP_REASONS", "SCHEMES", "SHARE_TOLERANCE"]
 
 STOP_Y_MAX = "y_max reached"
 STOP_N_MAX = "N_max reached"
 STOP_ITERATIONS = "max_iterations reached"
+#: Stop reason -> its code in the SettlementState message's ``stop_reason`` (and back, with
+#: :data:`STOP_REASONS`): the one map of the engine, the accumulator node and a recorded run.
+STOP_CODES = {STOP_Y_MAX: "y_max", STOP_N_MAX: "n_max", STOP_ITERATIONS: "max_iterations"}
+STOP_REASONS = {code: reason for reason, code in STOP_CODES.items()}
 
 #: Relative tolerance of the shares' sum.
 SHARE_TOLERANCE = 1e-9

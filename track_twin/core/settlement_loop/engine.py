@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import datetime as _dt
 import math
 from typing import Any, Callable, Mapping
 
@@ -12,7 +11,7 @@ from ..errors import ConfigError, InputError
 from ..settlement import SettlementConfig, SettlementLaw
 from .accumulator import SettlementAccumulator
 from .config import STOP_ITERATIONS, PredictionConfig
-from .records import LIMIT_LEVELS, IterationRecord, LimitCrossing, PredictionResult, crossing_cycles
+from .records import LIMIT_LEVELS, IterationRecord, PredictionResult, limit_crossing
 
 __all__ = ["run_prediction"]
 
@@ -194,16 +193,11 @@ def run_prediction(
     record(k, acc.cycles, acc.tau_m, 0.0, d, forces)
 
     history_n = [r.load_cycles for r in records]
-    crossings = []
-    for name, level_name, lim in checked_limits:
-        n_star = crossing_cycles(history_n, [r.metrics[name] for r in records], lim)
-        days = date = None
-        if n_star is not None and config.traffic_rate is not None:
-            days = n_star / config.traffic_rate
-            if config.start_date is not None:
-                start = _dt.date.fromisoformat(config.start_date)
-                date = (start + _dt.timedelta(days=days)).isoformat()
-        crossings.append(LimitCrossing(name, level_name, lim, n_star, days, date))
+    crossings = [
+        limit_crossing(name, level_name, lim, history_n, [r.metrics[name] for r in records],
+                       config.traffic_rate, config.start_date)
+        for name, level_name, lim in checked_limits
+    ]
 
     tau = acc.tau_m
     return PredictionResult(

@@ -4,6 +4,8 @@ the result."""
 from __future__ import annotations
 
 import dataclasses
+import datetime as _dt
+import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
@@ -11,7 +13,10 @@ import numpy as np
 
 from ..jsonable import jsonable
 
-__all__ = ["IterationRecord", "LimitCrossing", "PredictionResult", "crossing_cycles", "LIMIT_LEVELS"]
+__all__ = [
+    "IterationRecord", "LimitCrossing", "PredictionResult", "crossing_cycles", "crossing_date",
+    "limit_crossing", "LIMIT_LEVELS",
+]
 
 #: The EN 13848-5 limit levels a limit crossing is given for.
 LIMIT_LEVELS = ("alert", "intervention", "immediate_action")
@@ -232,3 +237,40 @@ def crossing_cycles(cycles: Sequence[float], values: Sequence[float], limit: flo
     if k == 0:
         return float(n[0])
     return float(n[k - 1] + (limit - v[k - 1]) * (n[k] - n[k - 1]) / (v[k] - v[k - 1]))
+
+
+def crossing_date(cycles: float | None, traffic_rate: float | None,
+                  start_date: str | None) -> tuple[float | None, str | None]:
+    """Days and date at which ``cycles`` load cycles are reached.
+
+    Parameters
+    ----------
+    cycles
+        Cycle count (axle passages); ``None`` or non-finite: not reached.
+    traffic_rate
+        Axle passages per day; ``None``: no dates.
+    start_date
+        ISO date YYYY-MM-DD of N = 0; ``None``: days only.
+
+    Returns
+    -------
+    (days, date)
+        ``cycles / traffic_rate`` (days) and ``start_date + days`` (ISO date), each ``None``
+        when it cannot be given.
+    """
+    if cycles is None or not math.isfinite(cycles) or traffic_rate is None:
+        return None, None
+    days = cycles / traffic_rate
+    if start_date is None:
+        return days, None
+    return days, (_dt.date.fromisoformat(start_date) + _dt.timedelta(days=days)).isoformat()
+
+
+def limit_crossing(metric: str, level: str, limit_m: float, cycles: Sequence[float],
+                   values: Sequence[float], traffic_rate: float | None,
+                   start_date: str | None) -> LimitCrossing:
+    """The :class:`LimitCrossing` of a metric's history (:func:`crossing_cycles`, then
+    :func:`crossing_date`): the one rule of the offline prediction and of a recorded run."""
+    n_star = crossing_cycles(cycles, values, limit_m)
+    days, date = crossing_date(n_star, traffic_rate, start_date)
+    return LimitCrossing(metric, level, limit_m, n_star, days, date)
