@@ -46,7 +46,8 @@ $(STAMPS)/ros-wheels: $(STAMPS)/python-deps Makefile
 $(STAMPS)/msgs: $(STAMPS)/ros-wheels tools/build_msgs.sh $(MSG_SRCS)
 	tools/build_msgs.sh $(VENV)
 
-# The C stepping kernel, built in place next to its Python wrapper.
+# The C stepping kernel, built in place next to its Python wrapper; a compiler error stops
+# here with its message.  TRACK_TWIN_NO_KERNEL=1 builds and runs without it (the numpy loop).
 $(STAMPS)/kernel: $(STAMPS)/python-deps track_twin/core/_kernel.c
 	cd $(CURDIR) && $(PY) setup.py -q build_ext --inplace
 	touch $@

@@ -1,11 +1,13 @@
 """track_twin: ament_python package, also installable with pip.
 
-The optional C extension ``track_twin.core._kernel`` holds the HHT-alpha stepping loop of the
-coupled vehicle/track passage (the hot path).  It needs only a C compiler; when it cannot be
-built, the identical numpy/scipy implementation is used (slower), and the tests hold the two
-together.
+The C extension ``track_twin.core._kernel`` holds the HHT-alpha stepping loop of the coupled
+vehicle/track passage (the hot path).  It needs only a C compiler, and a failed build fails the
+install with the compiler's message.  ``TRACK_TWIN_NO_KERNEL=1`` builds without it on purpose;
+the package then runs the identical numpy/scipy loop (slower), which the tests hold to the
+kernel wherever the kernel is built.
 """
 
+import os
 import platform
 from glob import glob
 
@@ -26,6 +28,20 @@ def _kernel_flags():
     return flags
 
 
+def _ext_modules():
+    """The kernel extension, not optional: a compiler error stops the build.  None with
+    TRACK_TWIN_NO_KERNEL=1 (the numpy loop is then used, see track_twin.core.passage.kernel)."""
+    if os.environ.get("TRACK_TWIN_NO_KERNEL") == "1":
+        return []
+    return [
+        Extension(
+            "track_twin.core._kernel",
+            sources=["track_twin/core/_kernel.c"],
+            extra_compile_args=_kernel_flags(),
+        )
+    ]
+
+
 package_name = "track_twin"
 
 setup(
@@ -38,14 +54,7 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
     ],
-    ext_modules=[
-        Extension(
-            "track_twin.core._kernel",
-            sources=["track_twin/core/_kernel.c"],
-            extra_compile_args=_kernel_flags(),
-            optional=True,
-        )
-    ],
+    ext_modules=_ext_modules(),
     python_requires=">=3.10",
     install_requires=["numpy", "scipy", "PyYAML", "matplotlib", "mcap"],
     extras_require={

@@ -12,13 +12,8 @@ import numpy as np
 import pytest
 
 from track_twin.core.integrator import IntegrationConfig
-from track_twin.core.passage import (
-    ConstantLoads,
-    PassageConfig,
-    kernel_available,
-    run_passage,
-    track_response,
-)
+from track_twin.core.passage import ConstantLoads, PassageConfig, run_passage, track_response
+from track_twin.core.passage.kernel import kernel_expected
 from track_twin.core.track import Track, TrackConfig, static_response
 
 P = 1.0e5  # N
@@ -264,7 +259,7 @@ FIELDS = (
 )
 
 
-@pytest.mark.skipif(not kernel_available(), reason="the C kernel is not built")
+@pytest.mark.skipif(not kernel_expected(), reason="TRACK_TWIN_NO_KERNEL=1: numpy loop only")
 def test_c_kernel_matches_numpy_reference():
     """Two moving forces (100 and 80 kN, 2.5 m apart), 350 steps on a 30 m Table 3 track: the
     C kernel and the numpy loop agree to 1e-12 of each output's largest value (measured

@@ -29,7 +29,8 @@ from scipy.signal import butter, sosfiltfilt
 
 from track_twin.core.errors import ConfigError, InputError, TrackTwinError
 from track_twin.core.integrator import IntegrationConfig
-from track_twin.core.passage import PassageConfig, kernel_available, run_passage, track_response
+from track_twin.core.passage import PassageConfig, run_passage, track_response
+from track_twin.core.passage.kernel import kernel_expected
 from track_twin.core.profile import Profile, read_profile_csv
 from track_twin.core.track import Track, TrackConfig, static_response
 from track_twin.core.vehicles import GRAVITY_M_S2, build_vehicle
@@ -46,7 +47,9 @@ VEHICLES = (
     "paper-quarter-bogie",
 )
 
-needs_kernel = pytest.mark.skipif(not kernel_available(), reason="C kernel not built (make setup)")
+# The kernel is part of the build: a missing one fails these tests (backend="c" raises)
+# unless TRACK_TWIN_NO_KERNEL=1 asks for the numpy loop.
+needs_kernel = pytest.mark.skipif(not kernel_expected(), reason="TRACK_TWIN_NO_KERNEL=1: numpy loop only")
 
 
 def _hertz(vehicle):

@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import ctypes
+import os
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -17,7 +18,7 @@ from .numpy_loop import alloc_out
 if TYPE_CHECKING:
     from .problem import Problem
 
-__all__ = ["kernel_available", "available", "run"]
+__all__ = ["NO_KERNEL_ENV", "kernel_available", "kernel_expected", "available", "run"]
 
 _dp = ctypes.POINTER(ctypes.c_double)
 _ip = ctypes.POINTER(ctypes.c_int)
@@ -54,7 +55,13 @@ class _COutput(ctypes.Structure):
     ] + [(name, ctypes.c_int) for name in ("status", "fail_step", "newton_total", "newton_max")]
 
 
+#: Set to 1 to run without the compiled kernel (the numpy loop), also when it is built.
+NO_KERNEL_ENV = "TRACK_TWIN_NO_KERNEL"
+
+
 def _load_kernel():
+    if os.environ.get(NO_KERNEL_ENV) == "1":
+        return None
     try:
         from .. import _kernel  # built by setup.py
     except ImportError:
@@ -78,6 +85,12 @@ def kernel_available() -> bool:
 
 
 available = kernel_available
+
+
+def kernel_expected() -> bool:
+    """False only when ``TRACK_TWIN_NO_KERNEL=1`` asks for the numpy loop: everywhere else
+    the kernel is part of the build (a missing kernel is an error, not a fallback)."""
+    return os.environ.get(NO_KERNEL_ENV) != "1"
 
 
 def _diagonals(ab: np.ndarray, bw: int) -> np.ndarray:

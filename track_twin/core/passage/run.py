@@ -131,7 +131,9 @@ def _execute(P: Problem, name, static_loads, speed, t, wheel_x, backend, t_start
         raise ConfigError(f"backend must be auto, c or numpy, got {backend!r}")
     use_c = backend == "c" or (backend == "auto" and kernel.available())
     if use_c and not kernel.available():
-        raise ConfigError("the compiled passage kernel is not built (run `make setup`)")
+        raise ConfigError(
+            "the compiled passage kernel is not built or is switched off (TRACK_TWIN_NO_KERNEL=1)"
+        )
     out = kernel.run(P) if use_c else run_numpy(P)
     wall = time.perf_counter() - t_start
     track = P.track
