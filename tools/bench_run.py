@@ -12,7 +12,7 @@ For each repeat (interleaved, so that all three see the same machine load):
   command and its own split (validation, start-up until the graph is connected, loop, shutdown,
   report).
 
-Target (issue 6): run wall ≤ 2 × predict wall + 5 s, on the medians.  Prints one JSON object on
+Target: run wall ≤ 2 × predict wall + 5 s, on the medians.  Prints one JSON object on
 stdout.
 """
 

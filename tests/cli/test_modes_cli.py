@@ -24,7 +24,7 @@ def test_paper_quarter_bogie_json(capsys):
     assert data["model"] == "quarter-bogie" and data["preset"] == "paper-quarter-bogie"
     assert data["hertz_coefficient_source"] == "preset"
     f = [m["frequency_hz"] for m in data["modes"]]
-    # the paper's 3.82 Hz and 220.9 Hz (tolerances: the last quoted figure, as in the issue)
+    # the paper's 3.82 Hz and 220.9 Hz (tolerance: the last quoted figure)
     assert f[0] == pytest.approx(3.82, abs=0.05) and f[1] == pytest.approx(220.9, abs=1.0)
     assert data["frequencies_hz"] == f
     assert data["modes"][1]["dominant_dof"] == "wheel_1"

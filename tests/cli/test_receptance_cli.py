@@ -14,7 +14,7 @@ import pytest
 from track_twin.cli import main
 from track_twin.core.track import Track, TrackConfig, receptance
 
-# 60E1, Table 3 (REFERENCE.md)
+# 60E1 (EN 13674-1), the paper's Table 3
 E, G, RHO, A, I, KAPPA = 210e9, 210e9 / 2.6, 7850.0, 76.70e-4, 3038e-8, 0.34
 
 
@@ -75,7 +75,7 @@ def bay_json():
 
 
 def test_resonances_named_and_in_range(bay_json):
-    """Table 3 track, kappa 0.34: pinned-pinned peak mid-bay in REFERENCE.md's 1030-1060 Hz and
+    """Table 3 track, kappa 0.34: pinned-pinned peak mid-bay in the 1030-1060 Hz derived for a Timoshenko rail on 0.60 m bays and
     within 2 % of the simply supported Timoshenko bay (1032.8 Hz, the verb's reference equal to
     the one recomputed here to 1e-9); the above-sleeper anti-resonance within 3 % of the peak;
     full-track and rail-on-pads peaks within 3 % of the two-layer cut-ons (75.2, 295.5 Hz).

@@ -36,7 +36,7 @@ def _zimmermann_w0(cfg: TrackConfig, load=P):
 
 
 def test_issue_command_json(capsys):
-    """The issue's command: `static --load-kn 100 --at-m 45.3 --json` gives rail_deflection_m,
+    """The documented command: `static --load-kn 100 --at-m 45.3 --json` gives rail_deflection_m,
     sleeper_deflection_m and max_rail_seat_load_n (positive down), equal to the core's
     static_response (1e-12), with Zimmermann's closed form for the same track beside them
     (recomputed here: 1e-12)."""

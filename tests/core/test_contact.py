@@ -19,7 +19,7 @@ from track_twin.core.contact import (
 )
 from track_twin.core.errors import ConfigError, InputError
 
-C_PAPER = 1.356e11  # N/m^1.5, REFERENCE.md (paper-reproducing set)
+C_PAPER = 1.356e11  # N/m^1.5, G^(-3/2) of the paper-reproducing set (G = 3.79e-8 m/N^(2/3))
 PROPS = settings(derandomize=True, max_examples=200, deadline=None)
 DELTAS = st.floats(min_value=-1e-3, max_value=1e-3, allow_nan=False)
 LOADS = st.floats(min_value=0.0, max_value=1e6, allow_nan=False)
@@ -27,7 +27,7 @@ COEFFS = st.floats(min_value=1e10, max_value=1e12)
 
 
 def test_coefficient_matches_reference_value():
-    # REFERENCE.md: E = 210 GPa, nu = 0.3, r_w = 0.46 m, r_r = 0.30 m -> "C_H ≈ 9.4e10".
+    # The paper's eq. 2 with E = 210 GPa, nu = 0.3, r_w = 0.46 m, r_r = 0.30 m -> "C_H ≈ 9.4e10".
     # Quoted to two figures, so half a unit of the last figure (0.05e10) is the tolerance.
     c = hertz_coefficient(210e9, 0.3, 0.30, 0.46)
     assert abs(c - 9.4e10) <= 0.05e10
@@ -42,7 +42,7 @@ def test_coefficient_scales_as_the_formula_says():
 
 
 def test_paper_flexibility_gives_the_preset_coefficient():
-    # REFERENCE.md: G = 3.79e-8 m/N^(2/3), C_H = G^(-3/2) ≈ 1.356e11.  G has 3 figures
+    # The paper-reproducing set: G = 3.79e-8 m/N^(2/3), C_H = G^(-3/2) ≈ 1.356e11.  G has 3 figures
     # (rounding ±0.005/3.79 = 0.13 %), so C_H is known to 1.5 x 0.13 % = 0.2 %.
     assert 3.79e-8**-1.5 == pytest.approx(C_PAPER, rel=2e-3)
 

@@ -1,4 +1,4 @@
-"""The physics core imports numpy, scipy and the standard library only (DESIGN.md)."""
+"""The physics core imports numpy, scipy and the standard library only."""
 
 from __future__ import annotations
 

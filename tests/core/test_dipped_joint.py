@@ -1,6 +1,6 @@
 r"""Dipped rail joint: the twin's P2 force against Jenkins et al. (1974).
 
-Jenkins' formula (REFERENCE.md), for a joint of total dip angle 2α passed at speed V by an
+Jenkins' formula (Jenkins et al., 1974), for a joint of total dip angle 2α passed at speed V by an
 unsprung mass m_u carrying the static load P0:
 
 .. math::
@@ -30,7 +30,7 @@ Butterworth filter at 100 Hz run forward and backward (zero phase, gain 0.999 at
 the short wheel/rail-mass impact peak right after the joint, is removed; cut-offs from 75 to
 150 Hz move P2 by 1.1 %, 200 Hz starts to let P1 through (+5 %).
 
-Tolerance ±15 % on P2 (the issue's).  Measured with 2α = 5 mrad: P2 = 112.4 kN against
+Tolerance ±15 % on P2 (the requirement).  Measured with 2α = 5 mrad: P2 = 112.4 kN against
 122.7 kN (0.92) at 120 km/h, 123.7 against 142.4 kN (0.87) at 180 km/h.  The twin's dynamic
 increment P2 − P0 is 0.68–0.74 of Jenkins', close to what the lumped wheel + track-mass model
 behind the formula gives when the track mass shares the wheel's momentum at P1 (factor

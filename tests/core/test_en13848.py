@@ -62,7 +62,7 @@ def test_d1_passes_10m_sine_without_loss_or_phase_shift(phase):
     x, z = _sine(10.0, 1e-3, phase=phase)
     d1 = band_filter(z, DX, (3.0, 25.0))
     amp, ph = _fit(x, d1, 10.0)
-    assert abs(amp / 1e-3 - 1.0) < 0.01  # the bound; the filter gives 3e-8
+    assert abs(amp / 1e-3 - 1.0) < 0.01  # the required bound; the filter gives 3e-8
     assert abs(amp / 1e-3 - 1.0) < 1e-6
     assert abs(ph - phase) < 1e-6  # zero phase (one causal pass of the same filter: 0.30 rad)
 

@@ -112,7 +112,7 @@ def test_energy_conserved_alpha_zero(free_track, massless_ballast):
     The dominant mode is the one carrying most of the initial strain energy (72.3 Hz, a
     full-track mode); 100 periods = 13 835 steps of 1e-4 s.  The force drops from 100 kN to 0
     over the first step, during which the trapezoidal rule does work, so E is referred to the
-    state after step 1.  The issue asks 0.1 %; the trapezoidal rule conserves this discrete
+    state after step 1.  Required within 0.1 %; the trapezoidal rule conserves this discrete
     energy exactly for a linear undamped system, so we assert 1e-10 (round-off accumulated over
     1.4e4 steps; measured 2e-14) — also with a massless ballast node (the default), where M is
     singular.

@@ -1,6 +1,6 @@
 """PSD models, synthesis, the Welch reverse check and scaling to EN 13848-5 limits.
 
-The targets are the spectra as written in REFERENCE.md, re-typed here and integrated in closed
+The targets are the published spectra (German low/high, FRA classes 1-6, SNCF), re-typed here and integrated in closed
 form; the PSD estimate is scipy.signal.welch; nothing in these checks reuses the code under
 test except the function being tested.
 """
@@ -35,7 +35,7 @@ BAND = (3.0, 25.0)
 W0, W1 = 2 * math.pi / BAND[1], 2 * math.pi / BAND[0]
 
 
-# -- the spectra of REFERENCE.md, integrated in closed form -----------------------------------
+# -- the published spectra, integrated in closed form -----------------------------------
 def _german_integral(a_v, w0, w1, wc=0.8246, wr=0.0206):
     # A·wc²/((w²+wr²)(w²+wc²)) = A·wc²/(wc²-wr²)·[1/(w²+wr²) - 1/(w²+wc²)]
     f = lambda w: math.atan(w / wr) / wr - math.atan(w / wc) / wc  # noqa: E731
@@ -97,7 +97,7 @@ def test_band_variance_equals_the_closed_form(name):
 
 
 def test_spot_values_and_ordering():
-    # German low at Ω = 1 rad/m, FRA class 6 at Ω = 0.5 rad/m, by hand from REFERENCE.md
+    # German low at Ω = 1 rad/m, FRA class 6 at Ω = 0.5 rad/m, by hand from the published formulas
     assert float(psd_model("german_low")(1.0)) == pytest.approx(
         4.032e-7 * 0.8246**2 / ((1 + 0.0206**2) * (1 + 0.8246**2)), rel=1e-12)
     assert float(psd_model("fra6")(0.5)) == pytest.approx(
@@ -120,7 +120,7 @@ def profiles():
 
 @pytest.mark.parametrize("name", ALL)
 def test_variance_matches_the_band_integral(name, profiles):
-    # the issue asks 5 %; the harmonic amplitudes tile the band exactly, so it is ~1e-9
+    # required within 5 %; the harmonic amplitudes tile the band exactly, so it is ~1e-9
     target = _closed_form(name)
     for p in profiles[name]:
         assert np.var(p.level_m) == pytest.approx(target, rel=0.05)

@@ -1,7 +1,7 @@
 """Moving constant force: closed-form steady state, convergence on the paper's track, the ends,
 and the two stepping loops held together.
 
-Closed form (REFERENCE.md): a constant load moving at v along an undamped Euler-Bernoulli beam
+Closed form (Euler-Bernoulli beam on a Winkler foundation): a constant load moving at v along an undamped Euler-Bernoulli beam
 on a Winkler foundation has the steady-state peak deflection
 w_max / w_static = 1 / sqrt(1 - (v / v_cr)^2), v_cr = (4 k EI / m^2)^(1/4).
 """
@@ -64,7 +64,7 @@ def omega_min(v: float) -> float:
 @pytest.mark.parametrize("ratio", [0.5, 0.8])
 def test_steady_state_follows_critical_speed_law(ratio):
     """Undamped (all dampings 0, alpha = 0) moving 100 kN at v = 0.5 and 0.8 v_cr (125 and 200
-    m/s): the deflection under the load in the steady window stays within 2 % (the issue's
+    m/s): the deflection under the load in the steady window stays within 2 % (the required
     tolerance) of w_static / sqrt(1 - (v/v_cr)^2).
 
     The load starts on an undeflected rail and is ramped in with a half cosine over
@@ -119,7 +119,7 @@ def _paper_passage(elements_per_bay=4, dt=1e-4, boundary="free", backend="auto")
 def test_convergence_paper_track_360kmh():
     """Table 3 track, 100 kN at 100 m/s from 10 to 80 m, HHT alpha = -0.1: halving dt
     (1e-4 -> 5e-5 s) and doubling the elements per bay (4 -> 8) each change the maximum
-    sleeper deflection by < 0.5 % (the issue's criterion), both for the maximum over all
+    sleeper deflection by < 0.5 % (the required criterion), both for the maximum over all
     sleepers (which the start transient sets, see test_sleeper_envelope_uniform_in_window)
     and for the maximum over the steady part 45-75 m.
 

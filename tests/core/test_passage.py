@@ -12,11 +12,11 @@ Tolerances, each with its reason:
   kernel's only approximations are the windowed columns of A_t^-1 (truncated below 1e-16 of
   their peak) and a different factorisation order, so they agree to round-off (~1e-14 measured).
 * static start, 1e-9 relative: a direct banded solve of a well-conditioned system (~1e-13).
-* low speed, 0.5 %: the issue's bound.  What remains physically at 15 km/h is the sleeper-passing
+* low speed, 0.5 %: the required bound.  What remains physically at 15 km/h is the sleeper-passing
   variation of the static deflection felt through the wheel inertia and the 3.8 Hz suspension
   mode (~0.05 % on a shear-stiff rail, ~0.35 % on the UIC60 Timoshenko rail once the local shear
   deflection under the wheel is counted); 0.5 % leaves room for that and nothing else.
-* linearity, 1e-6 relative: the issue's bound (the track is linear; measured ~1e-14).
+* linearity, 1e-6 relative: the required bound (the track is linear; measured ~1e-14).
 * moving oscillator, 1e-3 of the peak: see :func:`test_moving_oscillator_on_simply_supported_beam`.
 """
 
@@ -170,14 +170,12 @@ def test_no_start_up_jolt(case):
 def test_low_speed_smooth_track_gives_static_load(name, elements_per_bay):
     """15 km/h over 1.2 m (two bays) of smooth track: F = static load within 0.5 %.
 
-    Known failure (reported to the lead): the rail deflection under a wheel is interpolated
-    with the element's shape functions, which miss the local shear deflection of the
-    Timoshenko rail under the load (≈ F·ξ(1-ξ)·L_e/κGA, 15 µm mid-element at 83 kN).  The slope
-    of the interpolated deflection under a moving load therefore jumps by ≈ F/κGA ≈ 4e-4 at
-    every node, which kicks the wheel's vertical velocity by V·F/κGA at each node crossing:
-    a force ripple at the element-passing frequency whose amplitude grows with V and does not
-    shrink with the mesh (0.69–1.25 % measured here at 4 and 8 elements per bay; ~0.05 % with
-    the shear made stiff; ~0.35 % for paper-quarter-bogie with a prototype of the fix).
+    The rail deflection under a wheel includes the local shear deflection of the Timoshenko
+    rail under the load (``Track.local_flexibility``, ≈ F·ξ(1-ξ)·L_e/κGA, 15 µm mid-element at
+    83 kN), which the element's shape functions miss: without it the slope of the deflection
+    under a moving load jumps by ≈ F/κGA ≈ 4e-4 at every node and kicks the wheel at each node
+    crossing (a 0.7–1.3 % force ripple at 4 and 8 elements per bay that does not shrink with
+    the mesh).
     """
     c = Case(name, elements_per_bay)
     r = c.run(c.passage(15 / 3.6, 1.2))

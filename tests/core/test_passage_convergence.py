@@ -1,9 +1,9 @@
-"""Convergence of the coupled passage on the paper's case (issue 3).
+"""Convergence of the coupled passage on the paper's case.
 
 The case: Table 3 track (90 m), ``paper-quarter-bogie``, 360 km/h, the default German-low
 profile scaled to the intervention limit (``build_scenario()`` defaults), wheel from 10 to 80 m.
 
-Bounds (the issue's): between dt = 1e-4 and 5e-5 s, and between 4 and 8 elements per bay,
+Bounds: between dt = 1e-4 and 5e-5 s, and between 4 and 8 elements per bay,
 
 * the maximum sleeper deflection (the Guérin d) changes by < 1 %,
 * the 0.6 m moving average of the contact force changes by < 1 % — measured as the largest
@@ -11,30 +11,27 @@ Bounds (the issue's): between dt = 1e-4 and 5e-5 s, and between 4 and 8 elements
   relative to the peak of the moving average,
 * the peak contact force changes by < 2 %.
 
-The peak force is also compared between 8 and 16 elements per bay: the issue asks whether it
-is mesh dependent (the wheel crossing element nodes can excite the contact resonance).
+The peak force is also compared between 8 and 16 elements per bay, to show that it is not
+mesh dependent (the wheel crossing element nodes can excite the contact resonance).
 
-Measured when written (C kernel), ratios new/old − 1:
+Measured (C kernel), ratios new/old − 1:
 
 ==========================  =========  ================  ==========
 pair                        d_max      moving average    peak force
 ==========================  =========  ================  ==========
-dt 1e-4 → 5e-5, 4 el/bay    −0.00 %    0.13 %            −0.41 %
-dt 1e-4 → 5e-5, 8 el/bay    −0.00 %    0.14 %            −0.86 %
-4 → 8 el/bay, dt 1e-4       +0.02 %    1.02 %            −1.88 %
-4 → 8 el/bay, dt 5e-5       +0.02 %    1.05 %            −2.33 %
-8 → 16 el/bay, dt 1e-4      +0.01 %    0.53 %            −3.94 %
+dt 1e-4 → 5e-5, 4 el/bay    −0.01 %    0.15 %            −1.23 %
+dt 1e-4 → 5e-5, 8 el/bay    −0.11 %    0.31 %            −1.22 %
+4 → 8 el/bay, dt 1e-4       +0.13 %    0.35 %            +0.29 %
+4 → 8 el/bay, dt 5e-5       +0.03 %    0.11 %            +0.30 %
+8 → 16 el/bay, dt 1e-4      −0.10 %    0.26 %            −0.34 %
 ==========================  =========  ================  ==========
 
-So the time step is converged, the sleeper deflection is mesh independent, but the force is
-not: the peak falls 181.3 → 177.9 → 170.9 kN from 4 to 8 to 16 elements per bay.  Cause
-(reported to the lead with a reproduction): the contact point is interpolated with the
-Timoshenko element's shape functions, which miss the local shear deflection under the wheel;
-the interpolated deflection under a moving load has a slope jump ≈ F/κGA at every node, a
-vertical velocity kick V·F/κGA ≈ 0.04 m/s per node at 100 m/s, i.e. a forcing at the
-element-passing frequency V/L_e (667 Hz at 4 el/bay, near the ~1 kHz contact resonance).  A
-prototype that adds the clamped-element compliance under the wheel to the contact flexibility
-gives 166.6 / 167.1 / 166.4 kN at 4 / 8 / 16 el/bay.  These tests fail until that is fixed.
+The peak force (166.5 / 167.0 / 166.4 kN at 4 / 8 / 16 el/bay) is mesh independent because
+the contact flexibility includes the local shear compliance of the Timoshenko rail under the
+wheel (``Track.local_flexibility``): the element's shape functions alone miss it, and the
+interpolated deflection under a moving load would then have a slope jump ≈ F/κGA at every
+node — a vertical velocity kick V·F/κGA ≈ 0.04 m/s per node at 100 m/s, forcing at the
+element-passing frequency V/L_e (667 Hz at 4 el/bay, near the ~1 kHz contact resonance).
 """
 
 from __future__ import annotations

@@ -21,7 +21,7 @@ from track_twin.core.settlement import (
     guerin_alpha_si,
 )
 
-# The seed paper's Table 1, typed again from REFERENCE.md (independent of the module's table).
+# The seed paper's Table 1, typed again (independent of the module's table).
 TABLE1 = {
     "guerin": (1.44e-6, 2.51),
     "guerin_text": (0.48e-6, 2.51),

@@ -2,9 +2,9 @@
 
 * the Timoshenko element against the closed-form matrices (Przemieniecki 1968; Friedman &
   Kosmatka 1993) and against the exact static and modal solutions of Timoshenko beams;
-* the static response against Zimmermann's beam on a Winkler foundation (REFERENCE.md) in the
+* the static response against Zimmermann's beam on a Winkler foundation in the
   limit of dense supports, with the paper's discrete Table 3 track reported beside it;
-* the receptance of the Table 3 track: pinned-pinned resonance (REFERENCE.md's 1030-1060 Hz),
+* the receptance of the Table 3 track: pinned-pinned resonance (the 1030-1060 Hz derived for a Timoshenko rail on 0.60 m bays),
   the anti-resonance above a sleeper, the full-track resonance;
 * the ends do not reach the analysed section (static loads; the moving force is in
   ``test_moving_load.py``);
@@ -30,12 +30,12 @@ from track_twin.core.track import (
     timoshenko_shape,
 )
 
-# 60E1 steel rail (REFERENCE.md), the defaults of TrackConfig
+# 60E1 steel rail (EN 13674-1), the defaults of TrackConfig
 E, NU, RHO = 210e9, 0.3, 7850.0
 G = E / (2 * (1 + NU))
 A_RAIL, I_RAIL = 76.70e-4, 3038e-8
 EI = E * I_RAIL
-P = 1.0e5  # N, the issue's 100 kN
+P = 1.0e5  # N, the reference 100 kN
 
 # "Stiff shear": TrackConfig caps shear_coefficient at 1, and kappa = 1 still leaves 2.2 % of
 # shear deflection on the Table 3 foundation (measured, see test_kappa_one_is_not_stiff_enough).
@@ -290,7 +290,7 @@ def test_dense_supports_converge_to_zimmermann():
     """Rail deflection under a 100 kN point load on supports of decreasing spacing, each
     support k*a with k the Table 3 foundation modulus (51.3 MN/m^2), shear made stiff.
 
-    Criterion (the issue's): within 1 % of Zimmermann's P beta / 2k under the load and along
+    Criterion (the requirement): within 1 % of Zimmermann's P beta / 2k under the load and along
     the whole deflection line (max |w - w_Z| over +-6/beta, relative to P beta / 2k), for
     spacings <= 0.2 m; and the error falls monotonically as the spacing shrinks from 0.6 m to
     0.1 m (discreteness dominates there; below it the 1e-4 residual shear flexibility, ~2e-6,
@@ -324,7 +324,7 @@ def test_dense_supports_converge_to_zimmermann():
 def test_kappa_one_is_not_stiff_enough():
     """Why SHEAR_STIFF: on the densest supports with the real 60E1 area and kappa = 1 (the
     largest TrackConfig accepts) the shear flexibility still adds 2.17 % to Zimmermann's
-    deflection — more than the issue's 1 %.  Asserted between 1.5 % and 3 % (EI beta^2 /
+    deflection — more than the required 1 %.  Asserted between 1.5 % and 3 % (EI beta^2 /
     kappa G A = 1.5 % is the first-order estimate of the shear term).
     """
     tr = winkler_track(0.05, K_TABLE3, shear_coefficient=1.0, rail_area_m2=A_RAIL, density_kg_m3=RHO)
@@ -360,7 +360,7 @@ def test_table3_track_beside_zimmermann(record_property):
     share).  Asserted: the discrete track is softer than Zimmermann's — deflection 2-12 %
     larger (shear flexibility of kappa = 0.34 is 4-6 %, discreteness up to
     +3 % mid-bay); rail-seat load within +-10 % of P beta a / 2 (Zimmermann's estimate is a
-    smeared one; the issue only says "approximately"); seat loads sum to P to 1e-9.
+    smeared one; the closed form is only approximate for discrete supports); seat loads sum to P to 1e-9.
     """
     tr = Track(TrackConfig())
     w0, beta = zimmermann(0.0, K_TABLE3)
@@ -403,7 +403,7 @@ def test_pinned_pinned_resonance_table3():
     """Receptance of the Table 3 track (kappa = 0.34, 4 elements per bay), 900-1200 Hz in 1 Hz
     steps.
 
-    * mid-bay (45.3 m): the peak lies in REFERENCE.md's 1030-1060 Hz (measured 1043 Hz) and
+    * mid-bay (45.3 m): the peak lies in the 1030-1060 Hz derived for a Timoshenko rail on 0.60 m bays (measured 1043 Hz) and
       within 2 % of the simply supported Timoshenko bay, 1032.8 Hz (the FE bay of 4 elements is
       1.1 % stiff, test_simply_supported_frequencies_converge_to_timoshenko);
     * above a sleeper (45.0 m): the minimum — the anti-resonance, the pinned-pinned mode having
@@ -537,3 +537,8 @@ def test_load_off_the_rail_one_line(x):
     assert "off the rail" in _one_line(info.value)
     with pytest.raises(TrackTwinError, match="off the rail"):
         receptance(tr, x, [100.0])
+
+
+def test_a_section_that_is_not_a_mapping_is_a_config_error():
+    with pytest.raises(ConfigError, match=r"`track` must be a mapping, got list"):
+        TrackConfig.from_mapping([1, 2])

@@ -66,7 +66,7 @@ def _two_dof(m1, m2, k11, k12, k22):
 
 
 def test_paper_quarter_bogie_reproduces_the_papers_frequencies():
-    # The paper quotes 220.9 Hz and 3.82 Hz; tolerances from the issue (the last quoted figure).
+    # The paper quotes 220.9 Hz and 3.82 Hz; tolerance: the last quoted figure.
     v = load_vehicle("paper-quarter-bogie")
     m = modes(v, C_PAPER)
     assert v.static_wheel_loads_n[0] == pytest.approx(83.4e3, abs=50)  # "83.4 kN"
@@ -87,7 +87,7 @@ def test_quarter_bogie_closed_form(name, preset):
 
 
 def test_ice3_quarter_bogie_is_the_reference_derivation(ice3_raw):
-    # REFERENCE.md: wheel 900 kg, bogie share 875 kg, k1 1.2 MN/m, c1 10 kN s/m,
+    # Derived from Goicolea (2014): wheel 900 kg, bogie share 875 kg, k1 1.2 MN/m, c1 10 kN s/m,
     # 1/8 of the body (5 975 kg) carried as a load; static wheel load ≈ 76 kN.
     v = load_vehicle("quarter-bogie", "ice3")
     np.testing.assert_allclose(np.diag(v.M), [875.0, 900.0], rtol=1e-15)

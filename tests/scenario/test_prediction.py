@@ -1,4 +1,4 @@
-"""The prediction on the paper's case (issue 5): convergence in ΔN, the speed trend, the CLI.
+"""The prediction on the paper's case: convergence in ΔN, the speed trend, the CLI.
 
 Each full prediction of the paper's case (1/4 bogie, 360 km/h, 90 m, 20 increments) takes about
 2 s, so the runs are shared between the tests of this module.

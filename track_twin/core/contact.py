@@ -12,7 +12,7 @@ wheel displacement minus rail displacement minus the rail-top irregularity, all 
 :math:`F` the contact force (N, positive in compression: down on the rail, up on the wheel),
 :math:`E` (Pa) and :math:`\nu` the steel's Young modulus and Poisson ratio, :math:`r_w` the wheel
 rolling radius and :math:`r_r` the rail head's transverse radius (m).  With E = 210 GPa,
-ν = 0.3, r_w = 0.46 m, r_r = 0.30 m this gives C_H ≈ 9.38e10 N/m^1.5 (REFERENCE.md: ≈ 9.4e10).
+ν = 0.3, r_w = 0.46 m, r_r = 0.30 m this gives C_H ≈ 9.38e10 N/m^1.5 (the paper's eq. 2 with these values: ≈ 9.4e10).
 
 Linearised about a static load :math:`F_0` (how the paper's 220.9 Hz wheel mode arises):
 

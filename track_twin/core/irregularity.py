@@ -24,7 +24,7 @@ Models quoted in other units are converted to this one on the way in:
   :math:`S(\Omega) = S_n(\Omega/2\pi)/2\pi`, which keeps the variance.
 * A user table of (Ω rad/m, S m²/(rad/m)), interpolated log-log.
 
-The sources (REFERENCE.md) do not all say whether their spectra are one- or two-sided; they
+The published sources do not all say whether their spectra are one- or two-sided; they
 are all taken as one-sided here, and the synthesis and the Welch check below use the same
 convention, so a generated profile has exactly the variance of its PSD integrated over the band
 (tested).

@@ -150,9 +150,11 @@ class Config:
         ``overrides`` (typically command-line options) win over the mapping; ``None`` values
         in ``overrides`` are ignored so that unset options keep the config's value.
         """
-        mapping = dict(mapping or {})
-        if not isinstance(mapping, dict):
+        if mapping is None:
+            mapping = {}
+        if not isinstance(mapping, Mapping):
             raise ConfigError(f"`{cls.SECTION}` must be a mapping, got {type(mapping).__name__}")
+        mapping = dict(mapping)
         names = [f.name for f in dataclasses.fields(cls)]
         for key in mapping:
             if key not in names:

@@ -157,10 +157,6 @@ class Profile:
         out = np.interp(q, self.x_m, self.level_m)
         return float(out) if out.ndim == 0 else out
 
-    def with_level(self, level_m) -> "Profile":
-        """The same positions with new levels (m, positive up)."""
-        return Profile(self.x_m, level_m)
-
     def scaled(self, factor: float) -> "Profile":
         """Levels multiplied by ``factor`` (dimensionless)."""
         return Profile(self.x_m, self.level_m * float(factor))

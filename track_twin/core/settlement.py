@@ -183,7 +183,7 @@ class GuerinCoefficients:
     source: str
 
 
-#: The seed paper's Table 1 (REFERENCE.md).  The paper's Table 1 gives α = 1.44e-6 for
+#: The seed paper's Table 1.  The paper's Table 1 gives α = 1.44e-6 for
 #: Guérin's own set and its text 0.48e-6: both are offered.
 GUERIN_SETS: Mapping[str, GuerinCoefficients] = {
     "guerin": GuerinCoefficients(1.44e-6, 2.51, "Guérin et al. 1999, seed paper Table 1"),

@@ -55,7 +55,7 @@ __all__ = [
 ]
 
 #: Rail sections: area (m²), second moment of area for vertical bending (m⁴), mass (kg/m).
-#: 60E1: EN 13674-1; UIC60: the older UIC 861-3 profile (REFERENCE.md).
+#: 60E1: EN 13674-1; UIC60: the older UIC 861-3 profile.
 RAIL_SECTIONS = {
     "60E1": {"area_m2": 76.70e-4, "second_moment_m4": 3038e-8, "mass_kg_per_m": 60.21},
     "UIC60": {"area_m2": 76.86e-4, "second_moment_m4": 3055e-8, "mass_kg_per_m": 60.34},
@@ -64,7 +64,7 @@ RAIL_SECTIONS = {
 
 @dataclass(frozen=True)
 class TrackConfig(Config):
-    """Track parameters (SI units); defaults are the paper's Table 3 (REFERENCE.md)."""
+    """Track parameters (SI units); defaults are the paper's Table 3."""
 
     SECTION = "track"
 

@@ -3,9 +3,9 @@
 Every figure is measured in the same run as its baseline, so the ratios hold on a shared,
 noisy machine even when the absolute times drift:
 
-* ``moving_force`` — issue 2's reference case: the paper's track (90 m, 4 elements per bay),
+* ``moving_force`` — the moving-force reference case: the paper's track (90 m, 4 elements per bay),
   a 100 kN moving force at 360 km/h, dt = 1e-4 s, from x = 10 m to 80 m (7 000 steps);
-* ``coupled`` — issue 3's reference case: the same with the ``paper-quarter-bogie`` and the
+* ``coupled`` — the coupled reference case: the same with the ``paper-quarter-bogie`` and the
   German-low profile (3–25 m) scaled to the intervention limit;
 * ``train`` — the ICE3 8-car train (32 wheels) over the 90 m section at 300 km/h (track
   lengthened so the whole train is on it from start to end);

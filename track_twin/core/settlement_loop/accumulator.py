@@ -129,11 +129,6 @@ class SettlementAccumulator:
             total += inc
         return total
 
-    def choose_delta(self, deflections_m) -> float:
-        """The next block's ΔN (adaptive or fixed, clipped to the stops), cycles."""
-        d = self._check(deflections_m)
-        return self._choose(d)[0]
-
     def _extrapolated(self, d: np.ndarray, dn: float) -> np.ndarray:
         """Deflection linearly extrapolated to the middle of a block of ``dn`` cycles."""
         if self.config.scheme != "extrapolated" or self._previous is None:

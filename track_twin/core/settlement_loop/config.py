@@ -45,11 +45,6 @@ class TrafficComponent(Config):
     speed_kmh: float = param(360.0, unit="km/h", doc="running speed", gt=0.0)
     share: float = param(1.0, unit="-", doc="share of the load cycles", gt=0.0, le=1.0)
 
-    @property
-    def speed_mps(self) -> float:
-        """Running speed in m/s."""
-        return self.speed_kmh / 3.6
-
 
 def _parse_traffic(value: Any) -> tuple[TrafficComponent, ...]:
     if isinstance(value, (Mapping, TrafficComponent)):

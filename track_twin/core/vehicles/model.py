@@ -104,11 +104,6 @@ class VehicleModel:
         return len(self.wheel_offsets_m)
 
     @property
-    def total_load_n(self) -> float:
-        """Total vertical load the vehicle puts on the rail, N (= sum of static wheel loads)."""
-        return float(self.static_wheel_loads_n.sum()) if self.n_dofs == 0 else float(self.gravity_n.sum())
-
-    @property
     def free_dofs(self) -> tuple[int, ...]:
         """Indices of the DOFs that are not wheel DOFs."""
         w = set(self.wheel_dofs)

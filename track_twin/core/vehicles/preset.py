@@ -203,7 +203,7 @@ class VehiclePreset:
     def quarter_bogie_data(self, car: int = 1) -> QuarterBogieData:
         """The 1/4-bogie data: the preset's own block, else derived from the full vehicle.
 
-        Derived (REFERENCE.md): wheel = wheelset/2, sprung mass = bogie/4, k₁ and c₁ of one axle
+        Derived from Goicolea (2014): wheel = wheelset/2, sprung mass = bogie/4, k₁ and c₁ of one axle
         box, carried load = (car body mass/8)·g of car ``car`` (1-based).
         """
         if self.quarter_bogie is not None:

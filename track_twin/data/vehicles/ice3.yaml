@@ -1,12 +1,12 @@
 # ICE3 / AVE S103 (Siemens Velaro E), 8 cars — full-width data of one car, SI units.
 # Source: J.M. Goicolea, "Simplified mechanical description of AVE S-103 - ICE3 Velaro E",
-#         Universidad Politecnica de Madrid, 2014 (values as transcribed in REFERENCE.md).
+#         Universidad Politecnica de Madrid, 2014.
 # The 2D models are built from these numbers for ONE RAIL SIDE: masses and inertias halved,
 # one axle box (primary) per wheel and one air spring (secondary) per bogie side, not halved.
 # Marked "assumed"/"derived" below are not in the source.
 name: ice3
 source: "Goicolea J.M., Simplified mechanical description of AVE S-103 - ICE3 Velaro E, UPM 2014"
-wheel_radius_m: 0.46            # nominal rolling radius (920 mm wheel), REFERENCE.md Hertz section
+wheel_radius_m: 0.46            # nominal rolling radius (920 mm wheel), as in the paper's Hertz constant (eq. 2)
 # hertz_coefficient_n_per_m1_5 not given: C_H comes from paper eq. 2 (contact section), ~9.4e10
 wheelset_mass_kg: 1800.0
 bogie:
