@@ -3,6 +3,9 @@
 Each verb module defines ``HELP`` (one line), ``add_arguments(parser)`` and ``run(args) -> int``.
 Errors raised on purpose (:class:`~track_twin.core.errors.TrackTwinError`) and bad command
 lines end in one line on stderr and exit code 1, never a traceback.
+
+May import every other layer (it is the top); a verb imports ROS only inside ``run`` so that
+``--help`` and the offline verbs work without a ROS installation.
 """
 
 from __future__ import annotations
