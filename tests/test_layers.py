@@ -10,7 +10,7 @@
   text (a lazy import inside a function is found by the source check, an import through another
   module by the run-time one);
 * the scenario layer imports no ROS and no mcap (and none of nodes, bag, CLI), the bag package
-  no rclpy and no matplotlib.
+  no matplotlib and of rclpy only its message serialisation (no node, no graph).
 """
 
 from __future__ import annotations
@@ -91,13 +91,15 @@ def test_pure_packages_import_no_ros_mcap_matplotlib(package):
 
 @pytest.mark.parametrize("package, forbidden", [
     ("scenario", {"rclpy", "mcap", "mcap_ros2", "rosidl_runtime_py", "rosbag2_py"}),
-    ("bag", {"rclpy", "matplotlib"}),
+    ("bag", {"rclpy", "matplotlib"}),  # rclpy.serialization (CDR of messages) is allowed
 ])
 def test_scenario_and_bag_run_without_a_ros_graph(package, forbidden):
     for path in _sources(package):
         for name in _imports(path):
             root = name.split(".")[0]
             where = path.relative_to(PKG)
+            if package == "bag" and name == "rclpy.serialization":
+                continue
             assert root not in forbidden, f"{where} imports {name}"
             if package == "scenario":
                 assert not _is_ros_message_package(root), f"{where} imports {name}"

@@ -10,9 +10,10 @@ and with readers nobody here wrote (``rosbags``, ``mcap-ros2-support``).
 >>> BagReader("bags/run1").topics["/chatter"].message_count      # doctest: +SKIP
 1
 
-May import: the standard library, mcap, PyYAML, :mod:`track_twin.core` (errors) and
-:mod:`track_twin.ros_env` (where the message definitions are installed); never rclpy, so that
-bags are written and read without a running ROS graph.
+May import: the standard library, mcap, PyYAML, :mod:`track_twin.core` (errors),
+:mod:`track_twin.ros_env` (where the message definitions are installed) and, lazily, rclpy's
+message serialisation and the message packages; never an rclpy node or executor, so that bags
+are written and read without a running ROS graph.
 """
 
 from .cdr import cdr_size, serialize
