@@ -1,7 +1,7 @@
 """Moving constant force: closed-form steady state, convergence on the paper's track, the ends,
 and the two stepping loops held together.
 
-Closed form (REFERENCE.md): a constant load moving at v along an undamped Euler-Bernoulli beam
+Closed form (Euler-Bernoulli beam on a Winkler foundation): a constant load moving at v along an undamped Euler-Bernoulli beam
 on a Winkler foundation has the steady-state peak deflection
 w_max / w_static = 1 / sqrt(1 - (v / v_cr)^2), v_cr = (4 k EI / m^2)^(1/4).
 """
@@ -12,13 +12,8 @@ import numpy as np
 import pytest
 
 from track_twin.core.integrator import IntegrationConfig
-from track_twin.core.passage import (
-    MovingForces,
-    PassageConfig,
-    kernel_available,
-    run_passage,
-    track_response,
-)
+from track_twin.core.passage import ConstantLoads, PassageConfig, run_passage, track_response
+from track_twin.core.passage.kernel import kernel_expected
 from track_twin.core.track import Track, TrackConfig, static_response
 
 P = 1.0e5  # N
@@ -69,7 +64,7 @@ def omega_min(v: float) -> float:
 @pytest.mark.parametrize("ratio", [0.5, 0.8])
 def test_steady_state_follows_critical_speed_law(ratio):
     """Undamped (all dampings 0, alpha = 0) moving 100 kN at v = 0.5 and 0.8 v_cr (125 and 200
-    m/s): the deflection under the load in the steady window stays within 2 % (the issue's
+    m/s): the deflection under the load in the steady window stays within 2 % (the required
     tolerance) of w_static / sqrt(1 - (v/v_cr)^2).
 
     The load starts on an undeflected rail and is ramped in with a half cosine over
@@ -114,7 +109,7 @@ def _paper_passage(elements_per_bay=4, dt=1e-4, boundary="free", backend="auto")
     track = Track(TrackConfig(elements_per_bay=elements_per_bay, boundary=boundary))
     return run_passage(
         track,
-        MovingForces(P),
+        ConstantLoads(P),
         passage=PassageConfig(speed_m_s=100.0, start_x_m=10.0, end_x_m=80.0),
         integration=IntegrationConfig(dt_s=dt),
         backend=backend,
@@ -124,7 +119,7 @@ def _paper_passage(elements_per_bay=4, dt=1e-4, boundary="free", backend="auto")
 def test_convergence_paper_track_360kmh():
     """Table 3 track, 100 kN at 100 m/s from 10 to 80 m, HHT alpha = -0.1: halving dt
     (1e-4 -> 5e-5 s) and doubling the elements per bay (4 -> 8) each change the maximum
-    sleeper deflection by < 0.5 % (the issue's criterion), both for the maximum over all
+    sleeper deflection by < 0.5 % (the required criterion), both for the maximum over all
     sleepers (which the start transient sets, see test_sleeper_envelope_uniform_in_window)
     and for the maximum over the steady part 45-75 m.
 
@@ -160,7 +155,7 @@ def _window_d(boundary, margin):
     length = round((70.0 + 2 * margin) / 0.6) * 0.6  # a whole number of bays
     track = Track(TrackConfig(length_m=length, boundary=boundary))
     res = run_passage(
-        track, MovingForces(P),
+        track, ConstantLoads(P),
         passage=PassageConfig(speed_m_s=100.0, start_x_m=margin, end_x_m=70.0 + margin,
                               monitor_x_m=()),
         integration=IntegrationConfig(dt_s=1e-4),
@@ -243,7 +238,7 @@ def _short_passage(backend):
     track = Track(TrackConfig(length_m=30.0))
     return run_passage(
         track,
-        MovingForces([P, 0.8 * P], [0.0, -2.5]),
+        ConstantLoads([P, 0.8 * P], [0.0, -2.5]),
         passage=PassageConfig(speed_m_s=100.0, start_x_m=10.0, end_x_m=16.0, monitor_x_m=(12.0, 13.0)),
         integration=IntegrationConfig(dt_s=1e-4),
         backend=backend,
@@ -264,7 +259,7 @@ FIELDS = (
 )
 
 
-@pytest.mark.skipif(not kernel_available(), reason="the C kernel is not built")
+@pytest.mark.skipif(not kernel_expected(), reason="TRACK_TWIN_NO_KERNEL=1: numpy loop only")
 def test_c_kernel_matches_numpy_reference():
     """Two moving forces (100 and 80 kN, 2.5 m apart), 350 steps on a 30 m Table 3 track: the
     C kernel and the numpy loop agree to 1e-12 of each output's largest value (measured
@@ -284,7 +279,7 @@ def test_c_kernel_matches_numpy_reference():
 @pytest.mark.parametrize("backend", ["auto", "numpy"])
 def test_track_response_of_constant_forces_equals_run_passage(backend):
     """``track_response`` given the moving forces' positions and constant values reproduces
-    ``run_passage(MovingForces)`` (same loop, same start from static equilibrium): every
+    ``run_passage(ConstantLoads)`` (same loop, same start from static equilibrium): every
     output to 1e-14 relative (measured: identical)."""
     ref = _short_passage(backend)
     res = track_response(

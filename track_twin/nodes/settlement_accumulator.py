@@ -1,7 +1,7 @@
 """settlement_accumulator node: owns the section's state and applies the settlement law.
 
 State: the initial irregularity + the settlement per sleeper at N cycles
-(:class:`~track_twin.core.predict.SettlementAccumulator`, the engine's own arithmetic: ΔN
+(:class:`~track_twin.core.settlement_loop.SettlementAccumulator`, the engine's own arithmetic: ΔN
 choice, clipping to y_max / N_max, stop reasons).  Publishes ``track/geometry`` (latched) at
 the start and after every increment and ``track/settlement`` per increment; on each complete
 round of ``track/response`` (one per traffic component) applies ΔN cycles.  It stops at y_max
@@ -32,16 +32,13 @@ from rclpy.node import Node
 
 from ..core.errors import ConfigError, InputError
 from ..core.params import Config, param
-from ..core.predict import STOP_ITERATIONS, STOP_N_MAX, STOP_Y_MAX, SettlementAccumulator
-from ..core.settlement import SettlementState as CoreState
+from ..core.settlement_loop import STOP_CODES, STOP_ITERATIONS, SettlementAccumulator
+from ..core.settlement import AccumulatedSettlement
 from .common import float64_array, header, load_setup, node_main, publisher_qos, same_run, time_msg
 from .diagnostics import DiagnosticsPublisher, Level
 from .params import ConfigParameters
 
-__all__ = ["AccumulatorParams", "SettlementAccumulatorNode", "STOP_CODES", "main"]
-
-#: Engine stop reason -> SettlementState.stop_reason.
-STOP_CODES = {STOP_Y_MAX: "y_max", STOP_N_MAX: "n_max", STOP_ITERATIONS: "max_iterations"}
+__all__ = ["AccumulatorParams", "SettlementAccumulatorNode", "main"]
 
 
 @dataclass(frozen=True)
@@ -112,7 +109,7 @@ class SettlementAccumulatorNode(Node):
         """(Re)start from the initial geometry at N = ``load_cycles``; publish it."""
         self.acc = SettlementAccumulator(self.config, self.setup.law, self._sleeper_x.size)
         if load_cycles:
-            self.acc.state = CoreState(float(load_cycles), np.zeros(self._sleeper_x.size))
+            self.acc.state = AccumulatedSettlement(float(load_cycles), np.zeros(self._sleeper_x.size))
         self.iteration, self._pending, self._settlement = 0, {}, None
         self.state = "running"
         self._publish_geometry(self._level0.copy(), no_passage=False)
