@@ -14,7 +14,8 @@ import pytest
 
 from track_twin.core.errors import ConfigError, InputError
 from track_twin.field.survey import read_survey_csv
-from track_twin.field.survey_import import import_survey, load_format, parse_format
+from track_twin.field.survey_import import import_survey, parse_format
+from track_twin.scenario.survey_format import load_format
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "config" / "survey_format.example.yaml"

@@ -68,7 +68,7 @@ import numpy as np
 from ..core.errors import ConfigError, InputError
 from .survey import Survey
 
-__all__ = ["FORMAT_KEYS", "ImportReport", "SurveyFormat", "import_survey", "load_format"]
+__all__ = ["FORMAT_KEYS", "ImportReport", "SurveyFormat", "import_survey", "parse_format"]
 
 #: Largest absolute longitudinal level accepted, m: D1 limits are a few mm, IAL about 2 cm;
 #: 0.1 m of level is 100 mm, so larger values mean a unit error (mm read as m).
@@ -228,27 +228,6 @@ def parse_format(data: Any, name: str = "survey format") -> SurveyFormat:
     return SurveyFormat(**out)
 
 
-def load_format(path: str | Path) -> SurveyFormat:
-    """Read and validate a YAML survey format file (see :func:`parse_format`)."""
-    from ..scenario.config import yaml_load
-    import yaml
-
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as e:
-        raise ConfigError(f"cannot read survey format {p}: {e.strerror}") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"survey format {p} is not UTF-8 text") from None
-    try:
-        data = yaml_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise ConfigError(f"survey format {p} is not valid YAML{where}") from None
-    return parse_format(data, f"survey format {p}")
-
-
 @dataclass
 class ImportReport:
     """What :func:`import_survey` did, in words and numbers (for the CLI and ``--json``)."""
@@ -312,7 +291,7 @@ def import_survey(
     path : str or Path
         The export file.
     fmt : SurveyFormat
-        Its layout (:func:`load_format`).
+        Its layout (:func:`parse_format`; from a file: :func:`track_twin.scenario.survey_format.load_format`).
     metadata : mapping, optional
         ``line_id``, ``track_id``, ``date`` (ISO), ``source`` overriding the format file's;
         ``None`` values are ignored.  ``source`` defaults to the file name.

@@ -50,19 +50,17 @@ class LiveBridgeConfig(Config):
 
 
 def usage() -> str:
-    """The ``--help`` text: how to run it and its parameters."""
-    rows = [f"  {s.name:<20} {s.default!r:<12} {s.doc}" for s in LiveBridgeConfig.param_table()]
-    return "\n".join([
-        "usage: live_bridge [--ros-args -p NAME:=VALUE ...]",
-        "",
-        "Serve the twin's topics over the Foxglove WebSocket protocol (ros2msg schemas, cdr payloads)",
-        "and the web dashboard over HTTP, bound to 127.0.0.1 unless `host` says otherwise.",
-        "Open ws://HOST:PORT in Foxglove (Open connection > Foxglove WebSocket); the dashboard is",
+    """The ``--help`` text: how to run it and its parameters (the nodes' common layout)."""
+    from ..nodes.cli_args import node_usage
+
+    return node_usage(
+        "live_bridge",
+        "Serve the twin's topics over the Foxglove WebSocket protocol (ros2msg schemas, cdr payloads) "
+        "and the web dashboard over HTTP, bound to 127.0.0.1 unless `host` says otherwise. Open "
+        "ws://HOST:PORT in Foxglove (Open connection > Foxglove WebSocket); the dashboard is "
         "http://HOST:HTTP_PORT/.",
-        "",
-        "parameters:",
-        *rows,
-    ])
+        [("", LiveBridgeConfig)],
+    )
 
 
 def _make_node_class():
@@ -263,7 +261,7 @@ def main(args: list[str] | None = None) -> int:
     argv = sys.argv[1:] if args is None else list(args)
     if "-h" in argv or "--help" in argv:
         # before rclpy: `--ros-args --help` would otherwise be rcl's own usage or a traceback
-        sys.stdout.write(usage() + "\n")
+        sys.stdout.write(usage())
         return 0
     from ..nodes.common import node_main
     from . import FOXGLOVE_MISSING

@@ -112,7 +112,7 @@ class TrainPassageNode(Node):
 def main(args: list[str] | None = None) -> int:
     from .cli_args import help_exit, node_usage
 
-    code = help_exit("train_passage", lambda: node_usage("train_passage", __doc__, [("", PassageParams)]), args)
+    code = help_exit("train_passage", lambda: node_usage("train_passage", __doc__, [("", TrainPassageParams)]), args)
     if code is not None:  # --help (also after --ros-args): usage, exit 0, nothing started
         return code
     return node_main(TrainPassageNode, "train_passage", args)

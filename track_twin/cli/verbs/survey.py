@@ -71,7 +71,8 @@ def _km(m: float) -> str:
 
 def run_import(args: argparse.Namespace) -> int:
     from ...field.survey import write_survey_csv
-    from ...field.survey_import import import_survey, load_format
+    from ...field.survey_import import import_survey
+    from ...scenario.survey_format import load_format
 
     fmt = load_format(args.format)
     survey, report = import_survey(args.file, fmt, metadata={
