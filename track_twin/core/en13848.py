@@ -120,11 +120,16 @@ class QualityConfig(Config):
         0.5, unit="-", ge=0.0, le=1.0,
         doc="where AL, IL and the SD alert limit sit inside the table's ranges (0 lower end, 1 upper end)",
     )
-    al: float | None = param(None, unit="m", gt=0.0, doc="alert limit AL, overrides the table")
-    il: float | None = param(None, unit="m", gt=0.0, doc="intervention limit IL, overrides the table")
-    ial: float | None = param(None, unit="m", gt=0.0, doc="immediate action limit IAL, overrides the table")
+    # limits of a few mm to a few cm: above 0.1 m they were written in mm
+    al: float | None = param(None, unit="m", gt=0.0, le=1.0, warn_above=0.1,
+                             doc="alert limit AL, overrides the table")
+    il: float | None = param(None, unit="m", gt=0.0, le=1.0, warn_above=0.1,
+                             doc="intervention limit IL, overrides the table")
+    ial: float | None = param(None, unit="m", gt=0.0, le=1.0, warn_above=0.1,
+                              doc="immediate action limit IAL, overrides the table")
     sd_alert: float | None = param(
-        None, unit="m", gt=0.0, doc="alert limit of the SD over a segment, overrides the table"
+        None, unit="m", gt=0.0, le=1.0, warn_above=0.1,
+        doc="alert limit of the SD over a segment, overrides the table"
     )
     limit_table: str | None = param(
         None, unit="-", doc="path of the limit table CSV (default: the EN 13848-5 table shipped)"

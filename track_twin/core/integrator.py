@@ -49,7 +49,7 @@ class IntegrationConfig(Config):
         1e-6, unit="N", doc="contact Newton tolerance on the force increment", gt=0.0
     )
     newton_max_iterations: int = param(
-        30, unit="-", doc="contact Newton iterations before the step is declared failed", ge=1
+        30, unit="-", doc="contact Newton iterations before the step is declared failed", ge=1, le=1000
     )
 
 

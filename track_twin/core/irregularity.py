@@ -63,6 +63,7 @@ import numpy as np
 
 from .en13848 import Limits, QualityConfig, band_filter, limits_for, segment_sd
 from .errors import ConfigError, InputError
+from .limits import MAX_ARRAY_ELEMENTS, check_count
 from .params import Config, param
 from .profile import Profile
 
@@ -665,13 +666,14 @@ class IrregularityConfig(Config):
     )
     length: float = param(90.0, unit="m", gt=0.0, doc="length of the generated profile")
     dx: float = param(0.1, unit="m", gt=0.0, doc="spacing of the generated profile")
-    seed: int = param(0, unit="-", ge=0, doc="random seed (same seed, same profile)")
+    seed: int = param(0, unit="-", ge=0, le=2**32 - 1, doc="random seed (same seed, same profile)")
     band: tuple[float, ...] = param((3.0, 25.0), unit="m", gt=0.0, doc="wavelength band generated")
     scale_to: str | None = param(
         None, unit="-", choices=("al", "il", "ial"),
         doc="scale so that the metric equals this EN 13848-5 limit at line_speed_kmh",
     )
-    scale_value: float | None = param(None, unit="m", gt=0.0, doc="scale the metric to this value")
+    scale_value: float | None = param(None, unit="m", gt=0.0, le=1.0, warn_above=0.1,
+                                      doc="scale the metric to this value")
     scale_metric: str = param(
         "d1_peak", unit="-", choices=("d1_peak", "d1_sd"),
         doc="what scaling sets: D1 max mean-to-peak or worst SD of D1 per segment",
@@ -688,6 +690,10 @@ class IrregularityConfig(Config):
         if not self.dx < self.band[0] / 2:
             raise ConfigError(f"`irregularity.dx` must be < {self.band[0] / 2:g} m (half the "
                               f"shortest wavelength), got {self.dx!r}")
+        # the generator builds a few arrays of this many samples (FFT included): ~64 B each
+        check_count(self.length / self.dx + 1, what="samples", limit=MAX_ARRAY_ELEMENTS,
+                    product=f"`irregularity.length` {self.length:g} m / `dx` {self.dx:g} m",
+                    bytes_each=64, error=ConfigError)
         if self.scale_to is not None and self.scale_value is not None:
             raise ConfigError("`irregularity.scale_to` and `irregularity.scale_value` are exclusive")
         if self.scale_to is not None and self.line_speed_kmh is None:

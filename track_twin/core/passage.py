@@ -1025,6 +1025,10 @@ def run_passage(
             f"`passage.start_x_m` = {passage.start_x_m:g} m and `passage.end_x_m` = "
             f"{passage.end_x_m:g} m (lengthen `track.length_m` and move `end_x_m`)"
         )
+    from .limits import MAX_PASSAGE_STEPS, check_count  # checked before any array is built
+    check_count((passage.end_x_m - x_lead0 + passage.run_in_m) / (v * dt), what="steps",
+                limit=MAX_PASSAGE_STEPS, bytes_each=64 + 8 * np.asarray(vehicle.M).shape[0] + 256 * offsets.size,
+                product=f"(run {passage.end_x_m - x_lead0:g} m + run-in {passage.run_in_m:g} m) / speed {v:.3g} m/s / dt {dt:g} s")
     nsteps = int(round((passage.end_x_m - x_lead0) / (v * dt)))
     t = np.arange(nsteps + 1) * dt
     s = v * t

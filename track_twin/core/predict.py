@@ -44,6 +44,7 @@ import numpy as np
 
 from .errors import ConfigError, InputError
 from .jsonable import jsonable
+from .limits import MAX_PREDICTION_INCREMENTS, check_count as _check_count, short_repr as _short
 from .params import Config, ParamSpec, _kind, param
 from .settlement import SettlementConfig, SettlementLaw, SettlementState
 
@@ -99,14 +100,14 @@ def _parse_traffic(value: Any) -> tuple[TrafficComponent, ...]:
     if isinstance(value, (Mapping, TrafficComponent)):
         value = [value]
     if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
-        raise ConfigError(f"`prediction.traffic` must be a list of mappings, got {value!r}")
+        raise ConfigError(f"`prediction.traffic` must be a list of mappings, got {_short(value)}")
     out = []
     for i, item in enumerate(value):
         if isinstance(item, TrafficComponent):
             out.append(item)
             continue
         if not isinstance(item, Mapping):
-            raise ConfigError(f"`prediction.traffic[{i}]` must be a mapping, got {item!r}")
+            raise ConfigError(f"`prediction.traffic[{i}]` must be a mapping, got {_short(item)}")
         try:
             out.append(TrafficComponent.from_mapping(dict(item)))
         except ConfigError as exc:
@@ -136,7 +137,7 @@ class PredictionConfig(Config):
     SECTION = "prediction"
 
     delta_cycles: float = param(50_000.0, unit="cycles", doc="load cycles per iteration ΔN", gt=0.0)
-    y_max: float = param(0.005, unit="m", doc="stop at this largest settlement", gt=0.0)
+    y_max: float = param(0.005, unit="m", doc="stop at this largest settlement", gt=0.0, le=1.0, warn_above=0.1)
     n_max: float = param(1.0e6, unit="cycles", doc="stop at this number of cycles", gt=0.0)
     adaptive: bool = param(False, unit="-", doc="choose ΔN per iteration from max_increment")
     max_increment: float = param(
@@ -188,6 +189,10 @@ class PredictionConfig(Config):
                 f"`prediction.min_delta_cycles` must be <= n_max ({self.n_max:g}), got "
                 f"{self.min_delta_cycles:g}"
             )
+        # one passage per increment: bound their number before the loop starts
+        step, name = (self.min_delta_cycles, "min_delta_cycles") if self.adaptive else (self.delta_cycles, "delta_cycles")
+        _check_count(self.n_max / step, what="increments (one passage each)", limit=MAX_PREDICTION_INCREMENTS,
+                     product=f"`prediction.n_max` {self.n_max:g} / `{name}` {step:g}", error=ConfigError)
         if self.max_delta_cycles is not None and self.max_delta_cycles < self.min_delta_cycles:
             raise ConfigError(
                 f"`prediction.max_delta_cycles` must be >= min_delta_cycles "

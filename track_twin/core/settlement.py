@@ -602,7 +602,7 @@ class SettlementConfig(Config):
     alpha: float | None = param(
         None, unit="mm^(1-beta)/cycle", doc="override of Guérin's alpha (mm units)", gt=0.0
     )
-    beta: float | None = param(None, unit="-", doc="override of Guérin's beta", gt=0.0)
+    beta: float | None = param(None, unit="-", doc="override of Guérin's beta", gt=0.0, le=10.0)
     shenton_k1: float | None = param(None, unit="m", doc="Shenton k1", ge=0.0)
     shenton_k2: float | None = param(None, unit="m/cycle", doc="Shenton k2", ge=0.0)
     shenton_exponent: float = param(0.2, unit="-", doc="Shenton's power of N", gt=0.0, le=1.0)
@@ -611,7 +611,7 @@ class SettlementConfig(Config):
     sato_b: float | None = param(None, unit="m/cycle", doc="Sato beta (linear rate)", ge=0.0)
     deflection_exponent: float = param(
         0.0, unit="-", doc="exponent m of (d/d_ref)^m scaling the N-laws (0: d does not enter)",
-        ge=0.0,
+        ge=0.0, le=10.0,
     )
     reference_deflection: float = param(
         1.0e-3, unit="m", doc="reference deflection d_ref of the (d/d_ref)^m scalings", gt=0.0
@@ -623,7 +623,7 @@ class SettlementConfig(Config):
         1.0e5, unit="cycles", doc="consolidation cycle constant N0", gt=0.0
     )
     consolidation_deflection_exponent: float = param(
-        0.0, unit="-", doc="exponent m of (d/d_ref)^m scaling the consolidation", ge=0.0
+        0.0, unit="-", doc="exponent m of (d/d_ref)^m scaling the consolidation", ge=0.0, le=10.0
     )
 
     def validate(self) -> None:

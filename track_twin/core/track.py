@@ -40,6 +40,7 @@ import scipy.sparse as sp
 from scipy.linalg import cho_solve_banded, cholesky_banded
 
 from .errors import ConfigError, InputError
+from .limits import check_count
 from .params import Config, param
 
 __all__ = [
@@ -62,14 +63,19 @@ RAIL_SECTIONS = {
 }
 
 
+#: Most rail elements of a track model: 10 km of track at 0.6 m and 64 elements per bay is
+#: 1.1e6; the reference model has 600.
+MAX_TRACK_ELEMENTS = 2_000_000
+
+
 @dataclass(frozen=True)
 class TrackConfig(Config):
     """Track parameters (SI units); defaults are the paper's Table 3 (REFERENCE.md)."""
 
     SECTION = "track"
 
-    length_m: float = param(90.0, unit="m", doc="model length (a whole number of bays)", gt=0.0)
-    sleeper_spacing_m: float = param(0.60, unit="m", doc="sleeper spacing a", gt=0.0)
+    length_m: float = param(90.0, unit="m", doc="model length (a whole number of bays)", gt=0.0, le=1e4)
+    sleeper_spacing_m: float = param(0.60, unit="m", doc="sleeper spacing a", gt=0.0, le=2.0)
     elements_per_bay: int = param(4, unit="-", doc="rail elements between two sleepers", ge=1, le=64)
     rail: str = param("60E1", unit="-", doc="rail section", choices=tuple(RAIL_SECTIONS))
     rail_area_m2: float | None = param(None, unit="m^2", doc="override of the rail area", gt=0.0)
@@ -103,6 +109,11 @@ class TrackConfig(Config):
 
     def validate(self) -> None:
         bays = self.length_m / self.sleeper_spacing_m
+        # before anything is assembled: a tiny spacing would make 1e11 bays
+        check_count(bays * self.elements_per_bay, what="rail elements", limit=MAX_TRACK_ELEMENTS,
+                    product=f"`track.length_m` {self.length_m:g} m / `sleeper_spacing_m` "
+                    f"{self.sleeper_spacing_m:g} m x `elements_per_bay` {self.elements_per_bay}",
+                    bytes_each=2048, error=ConfigError)
         if abs(bays - round(bays)) > 1e-6 or round(bays) < 2:
             raise ConfigError(
                 f"`track.length_m` ({self.length_m:g} m) must be a whole number (>= 2) of "
