@@ -14,7 +14,10 @@ from track_twin.core.profile import read_profile_csv
 
 
 def _run(capsys, *argv):
-    code = main(["irregularity", *argv])
+    try:
+        code = main(["irregularity", *argv])
+    except SystemExit as exc:  # argparse errors (a flag out of its range): one line, exit 1
+        code = exc.code
     out, err = capsys.readouterr()
     return code, out, err
 
@@ -86,7 +89,7 @@ def test_analyze_measured_profile_with_short_gap_and_plot(tmp_path, capsys):
         (["analyze", "{tmp}/unsorted.csv", "--speed-kmh", "300"], "line 3: position 0.1 m is smaller"),
         (["analyze", "{tmp}/long_gap.csv", "--speed-kmh", "300"], "refusing to interpolate"),
         (["analyze", "{tmp}/missing.csv", "--speed-kmh", "300"], "cannot read profile"),
-        (["analyze", "{tmp}/text.csv", "--speed-kmh", "-5"], None),
+        (["analyze", "{tmp}/text.csv", "--speed-kmh", "-5"], "must be in (0, 900] km/h, got -5"),
     ],
 )
 def test_bad_input_exits_1_with_one_line(tmp_path, capsys, argv, words):
@@ -97,7 +100,7 @@ def test_bad_input_exits_1_with_one_line(tmp_path, capsys, argv, words):
     argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
     code, out, err = _run(capsys, *argv)
     assert code == 1 and out == ""
-    assert err.count("\n") == 1 and err.startswith("track-twin irregularity: error: ")
+    assert err.count("\n") == 1 and err.startswith("track-twin irregularity") and ": error: " in err
     if words:
         assert words in err
 

@@ -19,7 +19,10 @@ E, G, RHO, A, I, KAPPA = 210e9, 210e9 / 2.6, 7850.0, 76.70e-4, 3038e-8, 0.34
 
 
 def _run(capsys, *argv):
-    code = main(["receptance", *argv])
+    try:
+        code = main(["receptance", *argv])
+    except SystemExit as exc:  # argparse errors (a flag out of its range): one line, exit 1
+        code = exc.code
     out, err = capsys.readouterr()
     return code, out, err
 
@@ -153,8 +156,9 @@ def test_plot_written(tmp_path, capsys):
     [
         (["--at-m", "91"], "position 91 m is off the rail"),
         (["--at-m", "45", "--fmin", "3000", "--fmax", "10"], "need 0 < --fmin < --fmax"),
-        (["--at-m", "45", "--fmin", "0"], "need 0 < --fmin < --fmax"),
-        (["--at-m", "45", "--points", "2"], "--points must be >= 3"),
+        (["--at-m", "45", "--fmin", "0"], "argument --fmin: must be in (0, 100000] Hz, got 0"),
+        (["--at-m", "45", "--points", "2"], "argument --points: must be in [3, 20000], got 2"),
+        (["--at-m", "45", "--points", "1e8"], "argument --points: must be in [3, 20000], got 1e8"),
     ],
 )
 def test_bad_input_one_line(capsys, argv, words):

@@ -18,7 +18,10 @@ EI = 210e9 * 3038e-8  # 60E1
 
 
 def _run(capsys, *argv):
-    code = main(["static", *argv])
+    try:
+        code = main(["static", *argv])
+    except SystemExit as exc:  # argparse errors (a flag out of its range): one line, exit 1
+        code = exc.code
     out, err = capsys.readouterr()
     return code, out, err
 
@@ -142,16 +145,17 @@ def test_plot_is_written_without_pyplot_state(tmp_path, capsys):
     "argv, words",
     [
         (["--at-m", "95"], "position 95 m is off the rail (model spans 0 to 90 m)"),
-        (["--at-m", "-1"], "off the rail"),
+        (["--at-m", "-1"], "argument --at-m: must be in [0, 100000] m, got -1"),
         (["--at-m", "45", "--load-kn", "100", "--load-kn", "50"], "give one --load-kn per --at-m"),
-        (["--at-m", "45", "--load-kn", "-100"], "--load-kn must be a finite downward load > 0 kN"),
-        (["--at-m", "45", "--elements-per-bay", "0"], "`track.elements_per_bay` must be >= 1"),
+        (["--at-m", "45", "--load-kn", "-100"], "argument --load-kn: must be in (0, 10000] kN, got -100"),
+        (["--at-m", "45", "--load-kn", "1e300"], "argument --load-kn: must be in (0, 10000] kN, got 1e300"),
+        (["--at-m", "45", "--elements-per-bay", "0"], "argument --elements-per-bay: must be in [1, 64], got 0"),
     ],
 )
 def test_bad_input_one_line(capsys, argv, words):
     code, out, err = _run(capsys, *argv)
     assert code == 1 and out == ""
-    assert err.count("\n") == 1 and err.startswith("track-twin static: error: ") and words in err
+    assert err.count("\n") == 1 and err.startswith("track-twin static: error: ") and words in err, err
 
 
 @pytest.mark.parametrize(

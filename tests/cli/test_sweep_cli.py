@@ -64,12 +64,12 @@ def test_table_out_dir_and_plot(capsys, tmp_path):
 
 
 @pytest.mark.parametrize("argv, words", [
-    (["--speeds-kmh", "0"], "must be > 0 km/h"),
-    (["--speeds-kmh", "-200"], "must be > 0 km/h"),
+    (["--speeds-kmh", "0"], "must be in (0, 900] km/h, got 0"),
+    (["--speeds-kmh", "-200"], "must be in (0, 900] km/h, got -200"),
     (["--vehicle", "tram"], "unknown vehicle `tram`"),
     (["--realisations", "0"], "--realisations"),
     (["--dt", "0.01"], "dt"),
-    (["--speeds-kmh", "abc"], "invalid float value"),
+    (["--speeds-kmh", "abc"], "must be a number in (0, 900] km/h, got 'abc'"),
 ])
 def test_bad_input_one_line(capsys, argv, words):
     rc, out, err = _run(capsys, "sweep", *argv, "--quiet")

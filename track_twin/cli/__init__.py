@@ -2,21 +2,31 @@
 
 Each verb module defines ``HELP`` (one line), ``add_arguments(parser)`` and ``run(args) -> int``.
 Errors raised on purpose (:class:`~track_twin.core.errors.TrackTwinError`) and bad command
-lines end in one line on stderr and exit code 1, never a traceback.
+lines end in one line on stderr and exit code 1, never a traceback; so do an operating-system
+error (disk full, permission denied) and running out of memory.  A plausibility warning (a
+legal value that is most likely a unit mistake) is one ``warning:`` line on stderr, or, with
+the global ``--strict``, an error (exit 1).  A closed stdout (``track-twin info BAG | head -1``)
+ends the command quietly with exit code 141 (128 + SIGPIPE, what the shell reports for a
+command killed by a broken pipe).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
+import warnings
 
 from .. import __version__
 from ..core.errors import TrackTwinError
+from ..core.limits import PlausibilityWarning
 from . import verbs as _verbs_pkg
 
 PROG = "track-twin"
+#: Exit code after a closed stdout (128 + SIGPIPE).
+EXIT_BROKEN_PIPE = 141
 
 
 class _Parser(argparse.ArgumentParser):
@@ -41,6 +51,9 @@ def build_parser() -> argparse.ArgumentParser:
         "dynamics, irregularity quality (EN 13848) and ballast settlement. SI units throughout.",
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    parser.add_argument("--strict", action="store_true",
+                        help="refuse values that are legal but most likely a unit mistake "
+                        "(levels in mm read as m, 100 000 km/h) instead of warning")
     sub = parser.add_subparsers(dest="verb", metavar="VERB", parser_class=_Parser)
     for name, module in _verb_modules():
         p = sub.add_parser(name, help=module.HELP, description=getattr(module, "DESCRIPTION", module.HELP))
@@ -49,20 +62,73 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _warning_printer(verb: str):
+    """``warnings.showwarning`` for the CLI: a plausibility warning is one line, once."""
+    seen: set[str] = set()
+    default = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if not issubclass(category, PlausibilityWarning):
+            return default(message, category, filename, lineno, file, line)
+        text = str(message)
+        if text not in seen:
+            seen.add(text)
+            sys.stderr.write(f"{PROG} {verb}: warning: {text} (refused with --strict)\n")
+
+    return show
+
+
+def _quiet_stdout() -> None:
+    # the reader went away: what is still buffered must not raise again at exit
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "_run", None):
-        parser.print_help()
-        return 1
     try:
-        return int(args._run(args) or 0)
-    except TrackTwinError as exc:
-        sys.stderr.write(f"{PROG} {args.verb}: error: {exc}\n")
-        return 1
-    except KeyboardInterrupt:
-        sys.stderr.write(f"{PROG} {args.verb}: interrupted\n")
-        return 130
+        args = parser.parse_args(argv)
+        if not getattr(args, "_run", None):
+            parser.print_help()
+            return 1
+    except BrokenPipeError:  # --help into a closed pipe
+        _quiet_stdout()
+        return EXIT_BROKEN_PIPE
+    verb = args.verb
+    with warnings.catch_warnings():
+        if args.strict:
+            warnings.simplefilter("error", PlausibilityWarning)
+        else:
+            warnings.simplefilter("always", PlausibilityWarning)
+            warnings.showwarning = _warning_printer(verb)
+        try:
+            code = int(args._run(args) or 0)
+            sys.stdout.flush()  # a closed pipe shows here, not at interpreter exit
+            return code
+        except BrokenPipeError:
+            _quiet_stdout()
+            return EXIT_BROKEN_PIPE
+        except TrackTwinError as exc:
+            sys.stderr.write(f"{PROG} {verb}: error: {exc}\n")
+            return 1
+        except PlausibilityWarning as exc:
+            sys.stderr.write(f"{PROG} {verb}: error: {exc} (--strict)\n")
+            return 1
+        except KeyboardInterrupt:
+            sys.stderr.write(f"{PROG} {verb}: interrupted\n")
+            return 130
+        except MemoryError:
+            sys.stderr.write(f"{PROG} {verb}: error: out of memory (reduce the problem size)\n")
+            return 1
+        except OSError as exc:
+            # the checks before the computation catch the usual cases; this is the last line
+            # of defence (disk full, a file removed meanwhile)
+            where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
+            sys.stderr.write(f"{PROG} {verb}: error:{where}: {exc.strerror or exc}\n")
+            return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -191,7 +191,7 @@ class PredictionConfig(Config):
             )
         # one passage per increment: bound their number before the loop starts
         step, name = (self.min_delta_cycles, "min_delta_cycles") if self.adaptive else (self.delta_cycles, "delta_cycles")
-        _check_count(self.n_max / step, what="increments (one passage each)", limit=MAX_PREDICTION_INCREMENTS,
+        _check_count(self.n_max / step, what="increments", limit=MAX_PREDICTION_INCREMENTS,
                      product=f"`prediction.n_max` {self.n_max:g} / `{name}` {step:g}", error=ConfigError)
         if self.max_delta_cycles is not None and self.max_delta_cycles < self.min_delta_cycles:
             raise ConfigError(

@@ -18,7 +18,11 @@ measured profile may have gaps: a level written as ``nan`` (or left empty) is mi
 Short interior gaps (no longer than ``max_gap_m``, measured between the valid samples on either
 side) are filled by linear interpolation and listed in the :class:`GapReport`; longer gaps are
 refused with :class:`~track_twin.core.errors.InputError`, because interpolating across them
-would invent wavelengths inside the EN 13848 D1 band (3-25 m).  Missing levels at the start or
+would invent wavelengths inside the EN 13848 D1 band (3-25 m).  Rows left out of the file
+(a jump in x longer than 1.5 times the usual spacing) are a gap too, judged by the same rule:
+refused beyond ``max_gap_m``, else reported (the profile keeps its two bracketing samples and
+is bridged linearly where it is resampled).  Levels above 0.1 m raise a plausibility
+warning (millimetres written as metres).  Missing levels at the start or
 end cannot be interpolated; they are trimmed (the profile gets shorter) and reported.  Unsorted
 or duplicated positions and rows that are not two numbers are errors naming the line.
 """
@@ -32,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError
+from .limits import MAX_DATA_FILE_BYTES, read_text_limited, warn_implausible
 
 __all__ = [
     "DEFAULT_MAX_GAP_M",
@@ -46,6 +51,14 @@ __all__ = [
 #: Longest gap (m) that :func:`read_profile_csv` interpolates by default: a third of the
 #: shortest D1 wavelength (3 m), so a straight line across it cannot hide or create a D1 defect.
 DEFAULT_MAX_GAP_M = 1.0
+
+#: A level beyond this (m) is legal but almost surely mm read as m: track irregularities are
+#: millimetres to a few centimetres.
+LEVEL_WARN_M = 0.1
+
+#: A step in x longer than this multiple of the profile's usual (median) spacing is missing rows:
+#: a gap, treated like a run of NaN levels of the same span.
+MISSING_ROWS_FACTOR = 1.5
 
 #: Relative tolerance on the sample spacing for a profile to count as uniformly sampled.
 _UNIFORM_RTOL = 1e-6
@@ -195,12 +208,17 @@ class Gap:
     end_m: float
     length_m: float
     n_samples: int
-    action: str  # "interpolated" or "trimmed"
+    action: str  # "interpolated", "trimmed" or "rows missing" (start/end: the rows around it)
     first_line: int = 0
     last_line: int = 0
 
     def describe(self) -> str:
         lines = f" (lines {self.first_line}-{self.last_line})" if self.first_line else ""
+        if self.action == "rows missing":
+            return (
+                f"rows missing between x = {self.start_m:g} and {self.end_m:g} m (about "
+                f"{self.n_samples} sample(s)), gap {self.length_m:g} m bridged linearly{lines}"
+            )
         return (
             f"{self.action} {self.n_samples} missing sample(s) at x = {self.start_m:g}-"
             f"{self.end_m:g} m, gap {self.length_m:g} m{lines}"
@@ -246,6 +264,34 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(starts.tolist(), ends.tolist()))
 
 
+def _missing_rows(x: np.ndarray, missing: np.ndarray, max_gap_m: float, ln: list[int]) -> list[Gap]:
+    """Gaps made by rows left out (a jump in x), between two valid levels.
+
+    A step longer than :data:`MISSING_ROWS_FACTOR` times the median spacing spans rows that are
+    not in the file; a later resampling would draw a straight line across it exactly as across
+    NaN levels, so it is judged by the same rule: refused beyond ``max_gap_m``, else reported.
+    """
+    if x.size < 3:
+        return []
+    step = np.diff(x)
+    usual = float(np.median(step))
+    out = []
+    for i in np.flatnonzero(step > MISSING_ROWS_FACTOR * usual).tolist():
+        if missing[i] or missing[i + 1]:
+            continue  # next to NaN levels: that gap's span already includes this step
+        span = float(step[i])
+        n = max(int(round(span / usual)) - 1, 1)
+        where = f" (between lines {ln[i]} and {ln[i + 1]})" if ln[i] else ""
+        if span > max_gap_m * (1 + 1e-12):
+            raise InputError(
+                f"gap of {span:g} m with no rows at x = {x[i]:g}-{x[i + 1]:g} m{where} (the usual "
+                f"spacing is {usual:g} m) is longer than max_gap_m = {max_gap_m:g} m; refusing "
+                "to interpolate"
+            )
+        out.append(Gap(float(x[i]), float(x[i + 1]), span, n, "rows missing", ln[i], ln[i + 1]))
+    return out
+
+
 def fill_gaps(
     x_m, level_m, *, max_gap_m: float = DEFAULT_MAX_GAP_M, lines=None
 ) -> tuple[Profile, GapReport]:
@@ -283,6 +329,7 @@ def fill_gaps(
         raise InputError(f"profile has {valid.size} valid level(s); at least 2 are needed")
     gaps: list[Gap] = []
     first, last = valid[0], valid[-1]
+    gaps += _missing_rows(x, missing, max_gap_m, ln)
     for i0, i1 in _runs(missing):
         at_end = i0 < first or i1 > last
         if at_end:
@@ -298,6 +345,7 @@ def fill_gaps(
                 f"than max_gap_m = {max_gap_m:g} m; refusing to interpolate"
             )
         gaps.append(Gap(float(x[i0]), float(x[i1]), span, i1 - i0 + 1, "interpolated", ln[i0], ln[i1]))
+    gaps.sort(key=lambda g: g.start_m)
     inner = slice(first, last + 1)
     xs, zs = x[inner], z[inner]
     holes = np.isnan(zs)
@@ -353,12 +401,7 @@ def read_profile_csv(
         names the line.
     """
     p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise InputError(f"cannot read profile {p}: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise InputError(f"profile {p} is not a text file") from None
+    text = read_text_limited(p, what="profile", max_bytes=MAX_DATA_FILE_BYTES)
     xs: list[float] = []
     zs: list[float] = []
     lines: list[int] = []
@@ -389,9 +432,16 @@ def read_profile_csv(
     if len(xs) < 2:
         raise InputError(f"{p}: needs at least 2 samples, got {len(xs)}")
     try:
-        return fill_gaps(np.array(xs), np.array(zs), max_gap_m=max_gap_m, lines=lines)
+        profile, report = fill_gaps(np.array(xs), np.array(zs), max_gap_m=max_gap_m, lines=lines)
     except InputError as exc:
         raise InputError(f"{p}: {exc}") from None
+    peak = float(np.max(np.abs(profile.level_m)))
+    if peak > LEVEL_WARN_M:
+        warn_implausible(
+            f"profile {p}: levels up to {peak:g} m (above {LEVEL_WARN_M:g} m): were they written "
+            "in mm? levels are in m"
+        )
+    return profile, report
 
 
 def write_profile_csv(path: str | Path, profile: Profile, *, header: bool = True) -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..api import to_json
+from ..api import number, to_json
 
 HELP = "benchmark the passage kernel, the train and the prediction (JSON on stdout)"
 DESCRIPTION = (
@@ -16,11 +16,11 @@ DESCRIPTION = (
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quick", action="store_true", help="short cases (seconds; for checks, not figures)")
-    p.add_argument("--repeat", type=int, default=7, help="repetitions of the kernel cases (best kept)")
+    p.add_argument("--repeat", type=number(1, 1000, integer=True), default=7, help="repetitions of the kernel cases (best kept)")
 
 
 def run(args: argparse.Namespace) -> int:
     from ...scenario.bench import run_benchmarks
 
-    print(to_json(run_benchmarks(quick=args.quick, repeat=max(1, args.repeat))))
+    print(to_json(run_benchmarks(quick=args.quick, repeat=args.repeat)))
     return 0

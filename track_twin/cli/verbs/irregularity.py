@@ -28,7 +28,8 @@ from ...core.irregularity import (
     psd_model,
 )
 from ...core.profile import read_profile_csv, write_profile_csv
-from ..api import add_config, add_json, add_plot, config_of, emit, section
+from ..api import (GAP_M, LIMIT_POSITION, add_config, add_json, add_plot, check_output_file, check_plot, config_of,
+                   emit, number, section, speed_kmh, warn_speed)
 
 HELP = "generate a track profile from a PSD, or judge one by EN 13848 (D1, SD, defects)"
 DESCRIPTION = __doc__.split("\n\n")[0]
@@ -48,17 +49,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    help=f"PSD model: {', '.join(PSD_NAMES)} (default: config or german_low)")
     g.add_argument("--psd-table", metavar="FILE.csv",
                    help="PSD table omega_rad_per_m,psd_m2_per_rad_per_m (implies --psd table)")
-    g.add_argument("--length-m", type=float, metavar="L", help="section length, m")
-    g.add_argument("--dx-m", type=float, metavar="DX", help="sample spacing, m")
-    g.add_argument("--seed", type=int, metavar="S", help="random seed")
-    g.add_argument("--band-m", type=float, nargs=2, metavar=("MIN", "MAX"),
+    g.add_argument("--length-m", type=number(0.0, 1e5, unit="m", lo_open=True), metavar="L", help="section length, m")
+    g.add_argument("--dx-m", type=number(0.0, 100.0, unit="m", lo_open=True), metavar="DX", help="sample spacing, m")
+    g.add_argument("--seed", type=number(0, 2**32 - 1, integer=True), metavar="S", help="random seed")
+    g.add_argument("--band-m", type=number(0.0, 1e5, unit="m", lo_open=True), nargs=2, metavar=("MIN", "MAX"),
                    help="wavelength band, m (default 3 25)")
     g.add_argument("--scale-to", metavar="il|al|ial|VALUE_MM",
                    help="scale the metric to an EN 13848-5 limit at --speed-kmh, or to a value in mm")
     g.add_argument("--scale-metric", choices=("peak", "sd"),
                    help="what scaling sets: D1 max mean-to-peak (peak, default) or worst SD per 200 m")
-    g.add_argument("--speed-kmh", type=float, metavar="V", help="line speed, km/h (for --scale-to il|al|ial)")
-    g.add_argument("--limit-position", type=float, metavar="P",
+    g.add_argument("--speed-kmh", type=speed_kmh(), metavar="V", help="line speed, km/h (for --scale-to il|al|ial)")
+    g.add_argument("--limit-position", type=LIMIT_POSITION, metavar="P",
                    help="where AL/IL sit inside the table's ranges: 0 lower end .. 1 upper end (default 0.5)")
     g.add_argument("--out", required=True, metavar="FILE.csv", help="output CSV x_m,level_m")
     add_config(g)
@@ -69,12 +70,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                        description="EN 13848 processing of a profile CSV x_m,level_m (m, positive "
                        "up): D1/D2, SD per 200 m, isolated defects, verdict.")
     a.add_argument("file", metavar="FILE.csv", help="profile CSV x_m,level_m (header optional)")
-    a.add_argument("--speed-kmh", type=float, required=True, metavar="V", help="line speed, km/h")
+    a.add_argument("--speed-kmh", type=speed_kmh(), required=True, metavar="V", help="line speed, km/h")
     a.add_argument("--psd", metavar="NAME", help="target PSD of the reverse check (default: config or german_low)")
     a.add_argument("--psd-table", metavar="FILE.csv", help="target PSD table (implies --psd table)")
-    a.add_argument("--max-gap-m", type=float, metavar="G",
+    a.add_argument("--max-gap-m", type=GAP_M, metavar="G",
                    help="longest gap interpolated, m (default 1)")
-    a.add_argument("--limit-position", type=float, metavar="P",
+    a.add_argument("--limit-position", type=LIMIT_POSITION, metavar="P",
                    help="where AL/IL sit inside the table's ranges: 0 lower end .. 1 upper end (default 0.5)")
     add_config(a)
     add_json(a)
@@ -129,6 +130,7 @@ def _irregularity_config(args, config) -> IrregularityConfig:
 
 
 def run_generate(args: argparse.Namespace) -> int:
+    check_output_file(args.out, flag="--out", create_parents=True)
     config = config_of(args)
     cfg = _irregularity_config(args, config)
     quality = section(config, "quality", limit_position=args.limit_position)
@@ -176,6 +178,8 @@ def run_generate(args: argparse.Namespace) -> int:
 
 
 def run_analyze(args: argparse.Namespace) -> int:
+    check_plot(args)
+    warn_speed("--speed-kmh", args.speed_kmh)
     config = config_of(args)
     quality = section(config, "quality", limit_position=args.limit_position, max_gap=args.max_gap_m)
     irr = config.get("irregularity") or {}

@@ -7,7 +7,9 @@ import argparse
 import numpy as np
 
 from ...scenario.assemble import build_scenario
-from ..api import add_config, add_json, add_plot, config_of, emit
+from ...core.limits import warn_implausible
+from ..api import (DT_S, ELEMENTS_PER_BAY, GAP_M, add_config, add_json, add_plot, check_plot, config_of,
+                   emit, speed_kmh)
 
 HELP = "simulate one passage of a vehicle over the track (HHT-alpha, Hertz contact)"
 DESCRIPTION = (
@@ -24,19 +26,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="moving-force, moving-mass, quarter-bogie, half-bogie, half-vehicle, train, "
                    "paper-quarter-bogie (default: the config's, else paper-quarter-bogie)")
     p.add_argument("--preset", default=None, help="vehicle preset: ice3, paper-quarter-bogie or FILE.yaml")
-    p.add_argument("--speed-kmh", type=float, default=None, metavar="V", help="speed (km/h; default 360)")
+    p.add_argument("--speed-kmh", type=speed_kmh(), default=None, metavar="V", help="speed (km/h; default 360)")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--irregularity", metavar="FILE.csv",
                      help="rail-top profile, columns x_m,level_m (m, level positive up)")
     src.add_argument("--generated", action="store_true",
                      help="use the generated profile of the config's `irregularity` section "
                      "(default: German low PSD, 3-25 m, scaled to the intervention limit)")
-    p.add_argument("--dt", type=float, default=None, metavar="S", help="time step (s; default 1e-4)")
-    p.add_argument("--elements-per-bay", type=int, default=None, metavar="N",
+    p.add_argument("--dt", type=DT_S, default=None, metavar="S", help="time step (s; default 1e-4)")
+    p.add_argument("--elements-per-bay", type=ELEMENTS_PER_BAY, default=None, metavar="N",
                    help="rail elements between two sleepers (default 4)")
     p.add_argument("--backend", choices=("auto", "c", "numpy"), default="auto",
                    help="stepping loop: compiled kernel (c) or numpy reference (default: auto)")
-    p.add_argument("--max-gap-m", type=float, default=0.0, metavar="M",
+    p.add_argument("--max-gap-m", type=GAP_M, default=0.0, metavar="M",
                    help="interpolate gaps of missing levels (NaN) up to M metres in --irregularity "
                    "(default 0: a profile with gaps is refused)")
     add_config(p)
@@ -44,7 +46,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_plot(p)
 
 
+#: A contact force above this multiple of the static wheel load is legal but, on a ballasted
+#: track, the sign of levels given in mm read as m (measured amplifications are below ~3).
+DAF_WARN = 10.0
+
+
 def run(args: argparse.Namespace) -> int:
+    check_plot(args)
     config = config_of(args)
     smooth = not (args.generated or "irregularity" in config)
     scenario = build_scenario(
@@ -55,6 +63,11 @@ def run(args: argparse.Namespace) -> int:
     result = scenario.run(backend=args.backend)
     out = {**result.summary(), "scenario": scenario.describe()}
     s = result.summary()
+    if s["dynamic_amplification"] > DAF_WARN:
+        text = (f"the largest contact force is {s['dynamic_amplification']:.3g} x the static wheel "
+                f"load (above {DAF_WARN:g} x): check the irregularity's unit (levels in m, not mm)")
+        out["warnings"] = [text]
+        warn_implausible(text)
     lines = [
         f"{s['vehicle']} at {s['speed_kmh']:.0f} km/h over {scenario.track.config.length_m:g} m "
         f"({scenario.profile_source}), dt {s['dt_s']:g} s, {s['steps']} steps: {s['status']}",

@@ -7,7 +7,9 @@ import time
 from pathlib import Path
 
 from ...scenario.prediction import build_prediction
-from ..api import Progress, add_config, add_json, config_of, emit
+from ...core.errors import InputError
+from ..api import (GAP_M, POSITION_M, REALISATIONS, Progress, add_config, add_json, check_output_dir,
+                   config_of, emit, number, section, speed_kmh)
 
 HELP = "predict ballast settlement and track quality over load cycles (offline, no ROS)"
 DESCRIPTION = (
@@ -20,23 +22,23 @@ DESCRIPTION = (
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--speed-kmh", type=float, default=None, metavar="V",
+    p.add_argument("--speed-kmh", type=speed_kmh(), default=None, metavar="V",
                    help="speed of every traffic component (km/h; default: the config's, 360)")
     p.add_argument("--law", default=None, metavar="NAME",
                    help="settlement law (guerin, shenton, sato; default: the config's, guerin)")
     p.add_argument("--irregularity", metavar="FILE.csv",
                    help="initial rail-top profile x_m,level_m (m, up); default: generated")
-    p.add_argument("--speeds-kmh", type=float, nargs="+", metavar="V",
+    p.add_argument("--speeds-kmh", type=speed_kmh(), nargs="+", metavar="V",
                    help="several predictions, one per speed (km/h): the paper's Figs. 20-21")
-    p.add_argument("--realisations", type=int, default=1, metavar="K",
+    p.add_argument("--realisations", type=REALISATIONS, default=1, metavar="K",
                    help="with --speeds-kmh: irregularity seeds 0..K-1 per speed (default 1)")
-    p.add_argument("--jobs", type=int, default=1, metavar="J",
+    p.add_argument("--jobs", type=number(1, 64, integer=True), default=1, metavar="J",
                    help="with --speeds-kmh: predictions run in J processes (default 1)")
-    p.add_argument("--points-m", type=float, nargs="+", default=[20.0, 45.0, 70.0], metavar="X",
+    p.add_argument("--points-m", type=POSITION_M, nargs="+", default=[20.0, 45.0, 70.0], metavar="X",
                    help="positions of the settlement-against-N figure (m)")
     p.add_argument("--out", metavar="DIR", help="write prediction.json, CSVs and figures here")
     p.add_argument("--quiet", action="store_true", help="no progress line")
-    p.add_argument("--max-gap-m", type=float, default=0.0, metavar="M",
+    p.add_argument("--max-gap-m", type=GAP_M, default=0.0, metavar="M",
                    help="interpolate gaps of missing levels (NaN) up to M metres in --irregularity "
                    "(default 0: a profile with gaps is refused)")
     add_config(p)
@@ -44,7 +46,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_output_dir(args.out, flag="--out")
     config = config_of(args)
+    length = section(config, "track").length_m
+    outside = [x for x in args.points_m if x > length]
+    if outside:
+        raise InputError(f"--points-m {outside[0]:g} m is outside the track (0 to {length:g} m)")
     if args.speeds_kmh:
         return _run_many(args, config)
     setup = build_prediction(config, speed_kmh=args.speed_kmh, law=args.law,

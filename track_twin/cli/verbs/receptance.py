@@ -17,7 +17,8 @@ import numpy as np
 
 from ...core.errors import InputError
 from ...core.track import Receptance, Track, receptance
-from ..api import add_config, add_json, add_plot, config_of, emit, section
+from ..api import (ELEMENTS_PER_BAY, POSITION_M, add_config, add_json, add_plot, check_plot, config_of, emit,
+                   number, section)
 
 HELP = "point receptance of the track: full-track, rail-on-pads and pinned-pinned resonances"
 DESCRIPTION = __doc__.split("\n\n")[1].replace("\n", " ")
@@ -28,18 +29,23 @@ PROMINENCE_DECADES = 0.05
 #: Refinement of a named resonance: two passes of REFINE_POINTS frequencies, over +-2 % of the
 #: coarse estimate, then +-0.2 % of the first pass's best (final spacing 0.02 %).
 REFINE_HALF_WIDTHS, REFINE_POINTS = (0.02, 0.002), 21
+#: Most frequencies of the grid: one sparse solve each (~1 ms on the reference track), so
+#: 20 000 points take about half a minute per position.
+MAX_POINTS = 20_000
+#: Frequencies are given in (0, 100 kHz]: the model's elements stop meaning anything far below.
+FREQUENCY_HZ = number(0.0, 1e5, unit="Hz", lo_open=True)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--at-m", type=float, required=True, metavar="X", help="rail position, m")
+    parser.add_argument("--at-m", type=POSITION_M, required=True, metavar="X", help="rail position, m")
     parser.add_argument(
-        "--fmin", type=float, default=10.0, metavar="HZ", help="lowest frequency, Hz (default 10)"
+        "--fmin", type=FREQUENCY_HZ, default=10.0, metavar="HZ", help="lowest frequency, Hz (default 10)"
     )
     parser.add_argument(
-        "--fmax", type=float, default=3000.0, metavar="HZ", help="highest frequency, Hz (default 3000)"
+        "--fmax", type=FREQUENCY_HZ, default=3000.0, metavar="HZ", help="highest frequency, Hz (default 3000)"
     )
     parser.add_argument(
-        "--points", type=int, default=400, metavar="N", help="log-spaced frequencies (default 400)"
+        "--points", type=number(3, MAX_POINTS, integer=True), default=400, metavar="N", help="log-spaced frequencies (default 400)"
     )
     parser.add_argument(
         "--bay",
@@ -47,7 +53,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="also compute mid-bay and above the sleeper, in the bay of --at-m (pinned-pinned check)",
     )
     parser.add_argument(
-        "--elements-per-bay", type=int, metavar="N", help="rail elements per sleeper bay"
+        "--elements-per-bay", type=ELEMENTS_PER_BAY, metavar="N", help="rail elements per sleeper bay"
     )
     add_config(parser)
     add_json(parser)
@@ -153,6 +159,7 @@ def _nearest(values, target, rel):
 
 
 def run(args: argparse.Namespace) -> int:
+    check_plot(args)
     cfg = section(config_of(args), "track", elements_per_bay=args.elements_per_bay)
     if not (math.isfinite(args.fmin) and math.isfinite(args.fmax)) or not 0 < args.fmin < args.fmax:
         raise InputError(

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from ...core.errors import ConfigError
-from ..api import add_config, add_json, config_of, emit
+from ..api import add_config, add_json, config_of, emit, number
 
 HELP = "run the scenario through the ROS 2 graph (4 nodes + recorder), bag + report"
 DESCRIPTION = (
@@ -34,7 +34,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--sim-time", action="store_true",
                         help="run the graph on the section's service time: the accumulator publishes /clock = "
                         "N / prediction.traffic_rate (days since N = 0) and the nodes use_sim_time")
-    parser.add_argument("--timeout", type=float, default=900.0, metavar="S",
+    parser.add_argument("--timeout", type=number(0.0, 1e6, unit="s", lo_open=True), default=900.0, metavar="S",
                         help="give up when the loop has not finished after S seconds (default 900)")
     add_json(parser)
 
@@ -59,6 +59,7 @@ def _import_report_modules() -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ...scenario.config import check_params_file
     from ...scenario.prediction import build_prediction
     from ...ros_env import ros_env
 
@@ -74,9 +75,7 @@ def run(args: argparse.Namespace) -> int:
     if bag.exists():
         raise ConfigError(f"bag directory {bag} exists already; choose another --bag")
     out = Path(args.out) if args.out else bag.with_name(bag.name + "_report")
-    params = Path(args.params_file).resolve() if args.params_file else None
-    if params is not None and not params.is_file():
-        raise ConfigError(f"cannot read params file {params}")
+    params = check_params_file(args.params_file) if args.params_file else None
     bag.parent.mkdir(parents=True, exist_ok=True)
 
     from ...nodes.launcher import GraphLauncher

@@ -14,19 +14,22 @@ import numpy as np
 
 from ...core.errors import InputError
 from ...core.track import Track, static_response
-from ..api import add_config, add_json, add_plot, config_of, emit, section
+from ..api import ELEMENTS_PER_BAY, POSITION_M, add_config, add_json, add_plot, check_plot, config_of, emit, number, section
 
 HELP = "static response to point loads: rail deflection, sleeper d, rail-seat loads (Fig. 10)"
 DESCRIPTION = __doc__.split("\n\n")[1].replace("\n", " ")
 
 #: Default wheel load when --load-kn is not given (kN).
 DEFAULT_LOAD_KN = 100.0
+#: Largest point load accepted, kN: 100x a heavy wheel (the track model is linear; beyond
+#: this the number is a unit mistake).
+MAX_LOAD_KN = 1e4
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--load-kn",
-        type=float,
+        type=number(0.0, MAX_LOAD_KN, unit="kN", lo_open=True),
         action="append",
         metavar="P",
         help=f"point load, kN, downward (repeat with --at-m for several loads; default {DEFAULT_LOAD_KN:g} "
@@ -34,14 +37,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--at-m",
-        type=float,
+        type=POSITION_M,
         action="append",
         required=True,
         metavar="X",
         help="load position along the rail, m (repeatable; the n-th --at-m goes with the n-th --load-kn)",
     )
     parser.add_argument(
-        "--elements-per-bay", type=int, metavar="N", help="rail elements per sleeper bay"
+        "--elements-per-bay", type=ELEMENTS_PER_BAY, metavar="N", help="rail elements per sleeper bay"
     )
     add_config(parser)
     add_json(parser)
@@ -103,6 +106,7 @@ def _loads(args) -> tuple[np.ndarray, np.ndarray]:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_plot(args)
     cfg = section(config_of(args), "track", elements_per_bay=args.elements_per_bay)
     x, p = _loads(args)
     track = Track(cfg)

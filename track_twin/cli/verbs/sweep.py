@@ -19,7 +19,8 @@ import numpy as np
 from ...core.errors import ConfigError
 from ...core.vehicles import vehicle_names
 from ...core.sweep import DEFAULT_SPEEDS_KMH
-from ..api import Progress, add_config, add_json, add_plot, config_of, emit, to_json
+from ..api import (DT_S, ELEMENTS_PER_BAY, REALISATIONS, Progress, add_config, add_json, add_plot, check_output_dir,
+                   check_plot, config_of, emit, speed_kmh, to_json, warn_speed)
 
 HELP = "dynamic amplification of the contact force vs speed over irregularity realisations"
 DESCRIPTION = __doc__.split("\n\n")[1].replace("\n", " ")
@@ -30,15 +31,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="vehicle model (default: the config's, else paper-quarter-bogie): "
                         + ", ".join(vehicle_names()))
     parser.add_argument("--preset", metavar="P", help="vehicle data preset (ice3, paper-quarter-bogie or a .yaml)")
-    parser.add_argument("--speeds-kmh", type=float, nargs="+", metavar="V",
+    parser.add_argument("--speeds-kmh", type=speed_kmh(), nargs="+", metavar="V",
                         default=list(DEFAULT_SPEEDS_KMH), help="speeds, km/h (default 200 240 280 320 360)")
-    parser.add_argument("--realisations", type=int, default=3, metavar="N",
+    parser.add_argument("--realisations", type=REALISATIONS, default=3, metavar="N",
                         help="irregularity realisations per speed (default 3)")
-    parser.add_argument("--line-speed-kmh", type=float, metavar="V",
+    parser.add_argument("--line-speed-kmh", type=speed_kmh(), metavar="V",
                         help="line speed selecting the EN 13848-5 limit the profile is scaled to "
                         "(default: the config's, else the highest sweep speed)")
-    parser.add_argument("--dt", type=float, metavar="S", help="time step, s (default 1e-4)")
-    parser.add_argument("--elements-per-bay", type=int, metavar="N", help="rail elements per sleeper bay")
+    parser.add_argument("--dt", type=DT_S, metavar="S", help="time step, s (default 1e-4)")
+    parser.add_argument("--elements-per-bay", type=ELEMENTS_PER_BAY, metavar="N", help="rail elements per sleeper bay")
     parser.add_argument("--out", metavar="DIR",
                         help="write sweep.json, fig15_daf.png and fig14_forces.png into DIR")
     parser.add_argument("--quiet", action="store_true", help="no progress line on stderr")
@@ -59,6 +60,10 @@ def run(args: argparse.Namespace) -> int:
     bad = [v for v in args.speeds_kmh if not (math.isfinite(v) and v > 0)]
     if bad:
         raise ConfigError(f"`--speeds-kmh` must be > 0 km/h, got {bad[0]:g}")
+    check_output_dir(args.out, flag="--out")
+    check_plot(args)
+    for v in (*args.speeds_kmh, args.line_speed_kmh):
+        warn_speed("--speeds-kmh" if v is not args.line_speed_kmh else "--line-speed-kmh", v)
     config = config_of(args)
     bar = Progress(len(args.speeds_kmh) * args.realisations, "sweep", enabled=not args.quiet)
     result, desc = scenario_sweep(
