@@ -21,6 +21,7 @@ from typing import Any, Callable, Iterable
 from ..core.errors import InputError
 from ..core.jsonable import jsonable
 from ..core.limits import warn_implausible
+from ..core.params import format_number
 from ..scenario.config import load_config, section
 
 #: Figure formats every ``--plot`` accepts (matplotlib's Agg canvas writes them all).
@@ -54,7 +55,8 @@ def number(
 
     The message names the range: ``argument --dt: must be in (0, 0.1] s, got 1e+300``.
     """
-    rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}{' ' + unit if unit else ''}"
+    rng = (f"{'(' if lo_open else '['}{format_number(lo)}, {format_number(hi)}{')' if hi_open else ']'}"
+           f"{' ' + unit if unit else ''}")
     kind = "a whole number" if integer else "a number"
 
     def parse(text: str):

@@ -41,7 +41,7 @@ from typing import Any, ClassVar, Mapping
 from .errors import ConfigError
 from .limits import short_repr, warn_implausible
 
-__all__ = ["Config", "ParamSpec", "UNIT_RANGES", "UNIT_WARNINGS", "param"]
+__all__ = ["Config", "ParamSpec", "UNIT_RANGES", "UNIT_WARNINGS", "format_number", "param"]
 
 #: Magnitude bound of a number by its unit, applied on a side its ``param()`` leaves open
 #: (``(-hi, hi]`` when both are open).  Each is a few orders above any real track or
@@ -165,7 +165,7 @@ class ParamSpec:
     def range_text(self) -> str:
         """The plausible range as an interval, e.g. ``"(0, 1e+12] N/m"``."""
         lo, lo_in, hi, hi_in = self.limits()
-        return f"{'[' if lo_in else '('}{lo:g}, {hi:g}{']' if hi_in else ')'}{_fmt_unit(self.unit)}"
+        return f"{'[' if lo_in else '('}{format_number(lo)}, {format_number(hi)}{']' if hi_in else ')'}{_fmt_unit(self.unit)}"
 
     def warnings_at(self) -> tuple[float | None, float | None]:
         """``(warn_below, warn_above)``: the stated thresholds, else the unit's."""
@@ -310,6 +310,11 @@ class Config:
 _MAX_LIST = 10_000
 
 
+def format_number(x: float) -> str:
+    """A bound as written: whole numbers in full up to 2^53 (a seed's 4294967295), else %g."""
+    return str(int(x)) if float(x).is_integer() and 1e6 <= abs(x) < 2**53 and x != 10 ** round(math.log10(abs(x))) else f"{x:g}"
+
+
 def _fmt_unit(unit: str) -> str:
     return "" if unit in ("", "-") else f" {unit}"
 
@@ -319,12 +324,12 @@ def _check_number(spec: ParamSpec, x: float, where: str, shown: Any) -> None:
     u = _fmt_unit(spec.unit)
     got = short_repr(shown)
     if not math.isfinite(x):
-        raise ConfigError(f"{name} must be a finite number{u} in {spec.range_text()}, got {got}")
+        raise ConfigError(f"{name} must be a finite number in {spec.range_text()}, got {got}")
     lo, lo_in, hi, hi_in = spec.limits()
     if not (x >= lo if lo_in else x > lo):
-        side = f"{'>=' if lo_in else '>'} {lo:g}"
+        side = f"{'>=' if lo_in else '>'} {format_number(lo)}"
     elif not (x <= hi if hi_in else x < hi):
-        side = f"{'<=' if hi_in else '<'} {hi:g}"
+        side = f"{'<=' if hi_in else '<'} {format_number(hi)}"
     else:
         below, above = spec.warnings_at()
         if above is not None and x > above:
