@@ -149,3 +149,39 @@ def test_missing_file_is_an_input_error(tmp_path):
     with pytest.raises(InputError) as exc:
         read_profile_csv(tmp_path / "nope.csv")
     assert "cannot read profile" in _one_line(exc)
+
+
+def test_missing_rows_are_a_gap_refused_beyond_max_gap(tmp_path):
+    import pytest as _pytest
+
+    from track_twin.core.errors import InputError as _InputError
+    from track_twin.core.profile import read_profile_csv as _read
+
+    rows = [(round(0.1 * k, 1), 0.001 * ((k % 5) - 2)) for k in range(901)]
+    f = tmp_path / "p.csv"
+    f.write_text("".join(f"{x},{z}\n" for x, z in rows if not 40.0 < x < 45.0))
+    with _pytest.raises(_InputError, match=r"gap of 5.1 m with no rows at x = 40-45.1 m|gap of 5 m with no rows at x = 40-45 m"):
+        _read(f, max_gap_m=1.0)
+    f.write_text("".join(f"{x},{z}\n" for x, z in rows if not 40.0 < x < 40.5))
+    prof, report = _read(f, max_gap_m=1.0)
+    (gap,) = report.gaps
+    assert gap.action == "rows missing" and gap.start_m == 40.0 and gap.end_m == 40.5 and gap.n_samples == 4
+    assert "rows missing between x = 40 and 40.5 m" in report.lines()[0]
+
+
+def test_levels_in_mm_warn(tmp_path):
+    import warnings as _w
+
+    import pytest as _pytest
+
+    from track_twin.core.limits import PlausibilityWarning
+    from track_twin.core.profile import read_profile_csv as _read
+
+    f = tmp_path / "p.csv"
+    f.write_text("".join(f"{0.1 * k:.1f},{(k % 5) - 2}\n" for k in range(100)))
+    with _pytest.warns(PlausibilityWarning, match=r"levels up to 2 m \(above 0.1 m\): were they written in mm"):
+        _read(f)
+    f.write_text("".join(f"{0.1 * k:.1f},{0.001 * ((k % 5) - 2)}\n" for k in range(100)))
+    with _w.catch_warnings():
+        _w.simplefilter("error", PlausibilityWarning)
+        _read(f)
