@@ -73,7 +73,9 @@ def test_force_is_monotonic(d1, d2, c):
 
 
 @PROPS
-@given(eps=st.floats(min_value=0.0, max_value=1e-9), c=COEFFS)
+# subnormal penetrations (< 2.2e-308 m) excluded: c * eps**1.5 there rounds differently from the
+# law's own evaluation order, which says nothing about continuity
+@given(eps=st.floats(min_value=0.0, max_value=1e-9, allow_subnormal=False), c=COEFFS)
 def test_force_is_continuous_at_zero(eps, c):
     # No jump at first contact: |F(±eps)| <= C eps^1.5 (<= 1e-2.5 N for eps <= 1 nm, C <= 1e12).
     assert force(-eps, c) == 0.0
