@@ -50,8 +50,10 @@ class Scenario:
     def speed_kmh(self) -> float:
         return self.passage.speed_m_s * 3.6
 
-    def run(self, level_m: np.ndarray | None = None, *, backend: str = "auto") -> PassageResult:
-        """One passage, over ``level_m`` (on the scenario profile's grid) if given."""
+    def run(self, level_m: np.ndarray | None = None, *, backend: str = "auto",
+            void_m: np.ndarray | None = None) -> PassageResult:
+        """One passage, over ``level_m`` (on the scenario profile's grid) if given, with the
+        voids ``void_m`` (m, one per sleeper) under hanging sleepers if given."""
         prof = self.profile
         if level_m is not None:
             if prof is None:
@@ -60,6 +62,7 @@ class Scenario:
         return run_passage(
             self.track, self.vehicle, passage=self.passage, integration=self.integration,
             hertz_coefficient=self.hertz_coefficient, irregularity=prof, backend=backend,
+            void_m=void_m,
         )
 
     def describe(self) -> dict[str, Any]:

@@ -16,6 +16,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from .config import section
+from ..core.carry_over import paper_rail_line, rest_rail_line
 from ..core.en13848 import evaluate, limits_for
 from ..core.passage import PassageResult
 from ..core.settlement_loop import PredictionConfig, PredictionResult, run_prediction
@@ -60,18 +61,46 @@ class PredictionSetup:
     def sleeper_x_m(self) -> np.ndarray:
         return self.base.track.sleeper_x_m
 
+    #: voids (m, per sleeper) of the rest states computed by :meth:`settlement_to_level`,
+    #: by the bytes of the level they belong to (``voids`` carry-over only)
+    _voids: dict = dataclasses.field(default_factory=dict, repr=False)
+
+    @property
+    def carry_over(self) -> str:
+        return self.config.carry_over
+
     def respond(self, component: int, level_m: np.ndarray) -> PassageResult:
-        """One passage of traffic component ``component`` over the rail level ``level_m``."""
-        result = self.scenarios[component].run(level_m)
+        """One passage of traffic component ``component`` over the rail level ``level_m``.
+
+        With the ``voids`` carry-over the passage runs over the voids of the rest state that
+        gave this level, and its ``sleeper_deflection_max_m`` is replaced by the support's
+        compression beyond the void (``support_compression_max_m``), the law's d.
+        """
+        void = self._voids.get(np.asarray(level_m, dtype=float).tobytes())
+        result = self.scenarios[component].run(level_m, void_m=void)
         if not result.success:
             from ..core.errors import TrackTwinError
 
             raise TrackTwinError(f"passage of {result.vehicle} failed: {result.message}")
+        if result.void_m is not None:
+            result = dataclasses.replace(
+                result, sleeper_deflection_max_m=result.support_compression_max_m
+            )
         return result
 
     def settlement_to_level(self, tau_m: np.ndarray) -> np.ndarray:
-        """Change of rail level (m, up) on the profile grid for settlement ``tau_m`` (m, down)."""
-        return -self.base.track.settled_rail_deflection(tau_m, self.grid_x_m)
+        """Change of rail level (m, up) on the profile grid for settlement ``tau_m`` (m, down),
+        by ``prediction.carry_over`` (:mod:`track_twin.core.carry_over`)."""
+        track, x = self.base.track, self.grid_x_m
+        if self.carry_over == "paper":
+            return -paper_rail_line(track, tau_m, x)
+        if self.carry_over == "voids":
+            w, rest = rest_rail_line(track, tau_m, x)
+            change = -w
+            if np.any(rest.void_m > 0):
+                self._voids[(self.initial_level_m + change).tobytes()] = rest.void_m
+            return change
+        return -track.settled_rail_deflection(tau_m, x)
 
     def assess(self, level_m: np.ndarray) -> dict[str, float]:
         """EN 13848 metrics of a level (m): D1 max mean-to-peak and worst SD per segment."""
@@ -102,10 +131,12 @@ def build_prediction(
     law: str | None = None,
     irregularity_csv: str | None = None,
     max_gap_m: float = 0.0,
+    carry_over: str | None = None,
 ) -> PredictionSetup:
     """Build the prediction of a config (command-line overrides winning).
 
-    ``speed_kmh`` sets the speed of every traffic component; ``law`` the settlement law.
+    ``speed_kmh`` sets the speed of every traffic component; ``law`` the settlement law;
+    ``carry_over`` the carry-over of settlement to the rail line (``prediction.carry_over``).
     The profile (generated from the ``irregularity`` section, or measured) is built once, with
     the first component's scenario, and shared by all components.
     """
@@ -115,6 +146,8 @@ def build_prediction(
         pred = dataclasses.replace(
             pred, traffic=tuple(c.replace(speed_kmh=speed_kmh) for c in pred.traffic)
         )
+    if carry_over is not None:
+        pred = pred.replace(carry_over=carry_over)
     law_cfg = section(config, "settlement", law=law)
     first = pred.traffic[0]
     base = build_scenario(config, vehicle=first.vehicle, speed_kmh=first.speed_kmh,

@@ -26,6 +26,8 @@ class PassageResult:
     ballast_compression_max_m, rail_seat_load_max_n, rail_seat_load_min_n : (ns,)
     node_x_m, rail_deflection_max_m, rail_deflection_min_m : (nn,)
     monitor_sleepers : (nm,) sleeper indices, monitor_deflection_m : (nt, nm)
+    void_m, support_open_steps : (ns,) or None, passages over voided sleepers
+        (:mod:`.voids`); ``support_compression_max_m`` is then the law's d
     success, message : the integration status (Newton non-convergence is reported here)
     """
 
@@ -57,6 +59,20 @@ class PassageResult:
     backend: str
     wall_time_s: float
     final_state: dict = field(repr=False, default_factory=dict)
+    #: void under each sleeper at rest (m) when the passage ran over voided sleepers, else None
+    void_m: np.ndarray | None = None
+    #: steps each voided support was open (None without voids)
+    support_open_steps: np.ndarray | None = None
+
+    @property
+    def support_compression_max_m(self) -> np.ndarray:
+        r"""Largest compression of each support beyond its void (m): the deflection that feeds
+        the settlement law, :math:`\max(0, \max_t u_s - g_j)`; the sleeper deflection where
+        no void exists."""
+        if self.void_m is None:
+            return self.sleeper_deflection_max_m
+        d = self.sleeper_deflection_max_m
+        return np.where(self.void_m > 0, np.maximum(d - self.void_m, 0.0), d)
 
     @property
     def contact_loss_s(self) -> np.ndarray:

@@ -13,6 +13,7 @@ from ..track import Track
 from . import kernel
 from .config import ConstantLoads, PassageConfig
 from .numpy_loop import run_numpy
+from .voids import run_numpy_voids
 from .problem import Problem, monitor_sleepers, prepare
 from .result import PassageResult
 from .start import ramp
@@ -51,6 +52,7 @@ def run_passage(
     hertz_coefficient: float | None = None,
     irregularity=None,
     backend: str = "auto",
+    void_m=None,
 ) -> PassageResult:
     """Simulate a vehicle (or moving forces) running over the track.
 
@@ -68,6 +70,10 @@ def run_passage(
         path.
     backend : "auto" | "c" | "numpy"
         Stepping loop to use ("auto": the compiled kernel when available).
+    void_m : array_like (n_sleepers,), optional
+        Void under each sleeper at rest (m, >= 0; :func:`track_twin.core.carry_over.void_rest_state`).
+        With any void > 0 the passage runs in :func:`.voids.run_numpy_voids` (numpy only:
+        ``backend`` "auto" or "numpy"); without, exactly as when it is not given.
     """
     t_start = time.perf_counter()
     passage = passage or PassageConfig()
@@ -121,18 +127,33 @@ def run_passage(
     P = prepare(track, vehicle, wheel_x, eta, forces, integration, hertz_coefficient or 0.0,
                  passage.monitor_x_m, run_in_m=passage.run_in_m)
     return _execute(P, vehicle.name, np.asarray(vehicle.static_wheel_loads_n, float), v, t,
-                    wheel_x, backend, t_start)
+                    wheel_x, backend, t_start, void_m)
 
 
-def _execute(P: Problem, name, static_loads, speed, t, wheel_x, backend, t_start) -> PassageResult:
+def _execute(P: Problem, name, static_loads, speed, t, wheel_x, backend, t_start,
+             void_m=None) -> PassageResult:
     """Run the stepping loop on a prepared problem; ``wall_time_s`` counts from ``t_start``
     (the set-up — factorisation, static state, run-in — is part of the solve)."""
     if backend not in ("auto", "c", "numpy"):
         raise ConfigError(f"backend must be auto, c or numpy, got {backend!r}")
-    use_c = backend == "c" or (backend == "auto" and kernel.available())
+    voids = None
+    if void_m is not None:
+        voids = np.asarray(void_m, dtype=float)
+        if voids.shape != P.track.sleeper_x_m.shape or not np.all(np.isfinite(voids)) or np.any(voids < 0):
+            raise InputError(
+                f"`void_m` must be {P.track.sleeper_x_m.size} finite values >= 0 m (one per sleeper)"
+            )
+        if not np.any(voids > 0):
+            voids = None  # a void-free track runs exactly as without voids
+        elif backend == "c":
+            raise ConfigError("voided sleepers run in the numpy loop only (backend auto or numpy)")
+    use_c = voids is None and (backend == "c" or (backend == "auto" and kernel.available()))
     if use_c and not kernel.available():
         raise ConfigError("the compiled passage kernel is not built (run `make setup`)")
-    out = kernel.run(P) if use_c else run_numpy(P)
+    if voids is not None:
+        out = run_numpy_voids(P, voids)
+    else:
+        out = kernel.run(P) if use_c else run_numpy(P)
     wall = time.perf_counter() - t_start
     track = P.track
     steps_done = P.nsteps if out["status"] == 0 else out["fail_step"] - 1
@@ -158,8 +179,9 @@ def _execute(P: Problem, name, static_loads, speed, t, wheel_x, backend, t_start
         np.searchsorted(track.sleeper_dof, P.mon_dof),
         monitor_deflection_m=out["mon_hist"][sl], success=out["status"] == 0, message=msg,
         steps=steps_done, newton_iterations_mean=out["newton_total"] / nsteps_newton if P.nv else 0.0,
-        newton_iterations_max=out["newton_max"], backend="c" if use_c else "numpy",
+        newton_iterations_max=out["newton_max"], backend="c" if use_c else ("numpy-voids" if voids is not None else "numpy"),
         wall_time_s=wall, final_state=out["state"],
+        void_m=voids, support_open_steps=out.get("support_open_steps"),
     )
 
 

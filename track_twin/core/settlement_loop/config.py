@@ -114,6 +114,13 @@ class PredictionConfig(Config):
         doc="extrapolated (default): d extrapolated to mid-block, second order in ΔN; "
         "explicit: d of the block's first passage (the paper's loop, first order)",
     )
+    carry_over: str = param(
+        "bending", unit="-", choices=("paper", "bending", "voids"),
+        doc="how settlement reaches the rail line: bending (default: static rail line over "
+        "settled linear supports), paper (settlement added to the rail line at each sleeper, "
+        "linear between sleepers: the paper's mesh update), voids (unilateral sleeper-ballast "
+        "contact under self-weight: sleepers can hang over voids)",
+    )
     clip_last: bool = param(True, unit="-", doc="clip the last ΔN so the stop is met exactly")
     final_passage: bool = param(
         True, unit="-", doc="run the traffic once more on the final profile (recorded)"
