@@ -21,3 +21,7 @@ def test_bench_quick_prints_every_case(capsys):
             assert entry["max_force_rel_diff"] < 1e-12
     assert out["train"]["wheels"] == 32
     assert out["prediction"]["iterations"] == 2 and out["prediction"]["load_cycles"] == 1e5
+    v = out["voids"]
+    # a void-free track takes today's path (timed, not asserted); one void takes the numpy loop
+    assert v["ratio_void_free"] > 0 and v["one_void_backend"] == "numpy-voids"
+    assert v["max_void_m"] > 5e-4

@@ -9,6 +9,10 @@ noisy machine even when the absolute times drift:
   German-low profile (3–25 m) scaled to the intervention limit;
 * ``train`` — the ICE3 8-car train (32 wheels) over the 90 m section at 300 km/h (track
   lengthened so the whole train is on it from start to end);
+* ``voids`` — the coupled case run through the ``voids`` carry-over's entry point: over a
+  void-free track (it must run as fast as the plain passage: ``ratio_void_free``, same run)
+  and with one sleeper mid-span (45 m) hanging over a 1 mm void (the numpy loop with opening
+  supports, against the kernel's plain passage: ``ratio_one_void``);
 * ``prediction`` — the paper's full prediction (1/4 bogie, 360 km/h, 20 increments of 50 000);
 * ``prediction_sweep`` — 9 speeds (200–360 km/h) × 3 irregularity realisations of that
   prediction, in as many processes as there are cores (at most 2);
@@ -74,6 +78,35 @@ def _passage_case(build: Callable[[], Any], backend: str, repeat: int) -> dict[s
     }
 
 
+def _voids_case(build: Callable[[], Any], repeat: int) -> dict[str, Any]:
+    """The passage with and without the ``void_m`` argument (all zeros), alternated so that
+    machine drift hits both alike, warm (factors and run-in cached); and one hanging sleeper."""
+    from ..core.carry_over import void_rest_state
+
+    scenario = build()
+    scenario.run()  # warm the caches
+    ns = scenario.track.sleeper_x_m.size
+    zeros = np.zeros(ns)
+    plain, void_free = [], []
+    for _ in range(repeat):
+        plain.append(scenario.run().wall_time_s)
+        void_free.append(scenario.run(void_m=zeros).wall_time_s)
+    tau = zeros.copy()
+    mid = 0.5 * (scenario.passage.start_x_m + scenario.passage.end_x_m)  # 45 m in the full case
+    tau[int(np.argmin(np.abs(scenario.track.sleeper_x_m - mid)))] = 1.0e-3
+    void = void_rest_state(scenario.track, tau).void_m
+    one = scenario.run(void_m=void)
+    return {
+        "plain_wall_time_s": min(plain),
+        "void_free_wall_time_s": min(void_free),
+        "ratio_void_free": min(void_free) / min(plain),
+        "one_void_backend": one.backend,
+        "one_void_wall_time_s": one.wall_time_s,
+        "ratio_one_void": one.wall_time_s / min(plain),
+        "max_void_m": float(np.max(void)),
+    }
+
+
 def run_benchmarks(quick: bool = False, repeat: int = 7) -> dict[str, Any]:
     """Run the benchmark cases; ``quick`` shortens every case (for the test suite)."""
     span = {"start_x_m": 10.0, "end_x_m": 14.0 if quick else 80.0}
@@ -97,6 +130,7 @@ def run_benchmarks(quick: bool = False, repeat: int = 7) -> dict[str, Any]:
                 entry["c"]["max_contact_force_n"] / entry["numpy"]["max_contact_force_n"] - 1
             )
         out[name] = entry
+    out["voids"] = _voids_case(cases["coupled"], repeat)
     train_len = 193.3  # ICE3 first to last axle (m)
     section = 20.0 if quick else 90.0
     length = round((10 + 2 * train_len + section + 10) / 0.6) * 0.6

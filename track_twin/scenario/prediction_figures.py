@@ -17,6 +17,7 @@ from ..core.settlement_loop import PredictionResult
 from .figures import new_figure
 
 __all__ = [
+    "carry_over_figure",
     "contact_force_figure",
     "profile_evolution_figure",
     "settlement_at_points_figure",
@@ -169,4 +170,28 @@ def contact_force_figure(
     ax.set_title("Wheel–rail contact force")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
+    return fig
+
+
+def carry_over_figure(runs: Mapping[str, PredictionResult]) -> Figure:
+    """Largest settlement (mm) and largest contact force (kN) against N, one line per run
+    (``track-twin predict --carry-over all``: one run per carry-over model)."""
+    if not runs:
+        raise InputError("carry_over_figure needs at least one run")
+    fig = new_figure((8.0, 6.5))
+    ax_s, ax_f = fig.add_subplot(2, 1, 1), fig.add_subplot(2, 1, 2)
+    for label, res in runs.items():
+        n = np.array([r.load_cycles for r in res.records])
+        ax_s.plot(n, [r.max_settlement_m * 1e3 for r in res.records], marker=".", label=label)
+        forces = [r.max_contact_force_n for r in res.records]
+        keep = [i for i, f in enumerate(forces) if f is not None and f[0] is not None]
+        if keep:
+            ax_f.plot(n[keep], [max(v for v in forces[i] if v is not None) / 1e3 for i in keep],
+                      marker=".", label=label)
+    ax_s.set_ylabel("largest settlement (mm)")
+    ax_f.set_ylabel("largest contact force (kN)")
+    ax_f.set_xlabel("load cycles N (axle passages)")
+    for ax in (ax_s, ax_f):
+        ax.grid(True, alpha=0.3)
+        ax.legend()
     return fig

@@ -24,6 +24,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="speed of every traffic component (km/h; default: the config's, 360)")
     p.add_argument("--law", default=None, metavar="NAME",
                    help="settlement law (guerin, shenton, sato; default: the config's, guerin)")
+    p.add_argument("--carry-over", choices=("paper", "bending", "voids", "all"), default=None,
+                   help="how settlement reaches the rail line (default: the config's "
+                   "prediction.carry_over, bending); all: the three side by side, with a figure "
+                   "of max settlement and max contact force against N")
     p.add_argument("--irregularity", metavar="FILE.csv",
                    help="initial rail-top profile x_m,level_m (m, up); default: generated")
     p.add_argument("--speeds-kmh", type=float, nargs="+", metavar="V",
@@ -46,9 +50,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     config = config_of(args)
     if args.speeds_kmh:
+        if args.carry_over == "all":
+            from ...core.errors import ConfigError
+
+            raise ConfigError("`--carry-over all` runs one prediction per model: not with --speeds-kmh")
+        if args.carry_over:
+            config = {**config, "prediction": {**(config.get("prediction") or {}),
+                                               "carry_over": args.carry_over}}
         return _run_many(args, config)
+    if args.carry_over == "all":
+        return _run_carry_overs(args, config)
     setup = build_prediction(config, speed_kmh=args.speed_kmh, law=args.law,
-                             irregularity_csv=args.irregularity, max_gap_m=args.max_gap_m)
+                             irregularity_csv=args.irregularity, max_gap_m=args.max_gap_m,
+                             carry_over=args.carry_over)
     cfg = setup.config
     bar = Progress(int(cfg.n_max), "predict: load cycles", enabled=not args.quiet)
     t0 = time.perf_counter()
@@ -161,6 +175,53 @@ def _run_many(args: argparse.Namespace, config: dict) -> int:
             tag = f"{v:.0f}kmh" + ("" if s is None else f"_seed{s}")
             write_outputs(r, outdir / tag)
         (outdir / "runs.json").write_text(__import__("json").dumps(rows, indent=2))
+        out["outputs"] = {k: str(p) for k, p in paths.items()}
+        lines.append(f"  outputs in {args.out}")
+    emit(args, out, lines)
+    return 0
+
+
+def _run_carry_overs(args: argparse.Namespace, config: dict) -> int:
+    """``--carry-over all``: the same prediction with each carry-over model, side by side."""
+    from ...core.carry_over import CARRY_OVERS
+
+    setups = {co: build_prediction(config, speed_kmh=args.speed_kmh, law=args.law,
+                                   irregularity_csv=args.irregularity, max_gap_m=args.max_gap_m,
+                                   carry_over=co) for co in CARRY_OVERS}  # validate all first
+    bar = Progress(len(setups), "predict: carry-over models", enabled=not args.quiet)
+    rows, results = [], {}
+    t0 = time.perf_counter()
+    for done, (co, setup) in enumerate(setups.items(), 1):
+        t1 = time.perf_counter()
+        res = setup.run()
+        results[co] = res
+        last = res.records[-1].max_contact_force_n
+        rows.append({
+            "carry_over": co, "load_cycles": res.load_cycles, "stop_reason": res.stop_reason,
+            "passages": res.passages, "max_settlement_m": res.max_settlement_m,
+            "mean_settlement_m": res.mean_settlement_m,
+            "max_contact_force_end_n": None if not last or last[0] is None else max(f for f in last if f is not None),
+            "cycles_to_intervention": res.cycles_to_intervention,
+            "wall_time_s": time.perf_counter() - t1,
+        })
+        bar.update(done)
+    out = {"runs": rows, "wall_time_s": time.perf_counter() - t0,
+           "scenario": setups["bending"].base.describe()}
+    lines = ["carry-over  cycles        stop            max mm  force end kN  passages  wall s"]
+    for r in rows:
+        f = "-" if r["max_contact_force_end_n"] is None else f"{r['max_contact_force_end_n'] / 1e3:.1f}"
+        lines.append(f"{r['carry_over']:<10}  {r['load_cycles']:12,.0f}  {r['stop_reason']:<14}  "
+                     f"{r['max_settlement_m'] * 1e3:6.3f}  {f:>12}  {r['passages']:8d}  {r['wall_time_s']:6.1f}")
+    if args.out:
+        from ...scenario.figures import save
+        from ...scenario.outputs import write_outputs
+        from ...scenario.prediction_figures import carry_over_figure
+
+        outdir = Path(args.out)
+        outdir.mkdir(parents=True, exist_ok=True)
+        paths = {"carry_over": save(carry_over_figure(results), outdir / "carry_over.png")}
+        for co, res in results.items():
+            write_outputs(res, outdir / co)
         out["outputs"] = {k: str(p) for k, p in paths.items()}
         lines.append(f"  outputs in {args.out}")
     emit(args, out, lines)
