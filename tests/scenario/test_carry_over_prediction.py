@@ -58,8 +58,13 @@ def test_voids_halving_delta_n_and_hanging_sleepers_appear():
     assert sa._voids, "no rest state with a void: the test would not exercise the voids loop"
     last = sa.respond(0, a.records[-1].level_m)
     assert last.backend == "numpy-voids" and np.any(last.void_m > 0)
-    # the law's d is never more than the sleeper's travel
-    assert np.all(last.sleeper_deflection_max_m <= last.support_compression_max_m + 1e-18)
+    # the law's d is the compression beyond the void, less than the sleeper's travel there
+    travel = last.final_state["sleeper_travel_max_m"]
+    hang = last.void_m > 0
+    np.testing.assert_array_equal(last.sleeper_deflection_max_m[hang],
+                                  np.maximum(travel[hang] - last.void_m[hang], 0.0))
+    assert np.all(last.sleeper_deflection_max_m[hang] < travel[hang])
+    np.testing.assert_array_equal(last.sleeper_deflection_max_m[~hang], travel[~hang])
 
 
 def test_voids_without_voids_is_bending():

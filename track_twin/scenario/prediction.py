@@ -73,8 +73,9 @@ class PredictionSetup:
         """One passage of traffic component ``component`` over the rail level ``level_m``.
 
         With the ``voids`` carry-over the passage runs over the voids of the rest state that
-        gave this level, and its ``sleeper_deflection_max_m`` is replaced by the support's
-        compression beyond the void (``support_compression_max_m``), the law's d.
+        gave this level, and its ``sleeper_deflection_max_m`` (what the loop feeds the law) is
+        the support's compression beyond the void, ``support_compression_max_m``; the
+        sleeper's travel is kept in ``final_state["sleeper_travel_max_m"]``.
         """
         void = self._voids.get(np.asarray(level_m, dtype=float).tobytes())
         result = self.scenarios[component].run(level_m, void_m=void)
@@ -82,9 +83,11 @@ class PredictionSetup:
             from ..core.errors import TrackTwinError
 
             raise TrackTwinError(f"passage of {result.vehicle} failed: {result.message}")
-        if result.void_m is not None:
+        if result.support_compression_max_m is not None:
+            travel = result.sleeper_deflection_max_m
             result = dataclasses.replace(
-                result, sleeper_deflection_max_m=result.support_compression_max_m
+                result, sleeper_deflection_max_m=result.support_compression_max_m,
+                final_state={**result.final_state, "sleeper_travel_max_m": travel},
             )
         return result
 

@@ -64,15 +64,10 @@ class PassageResult:
     #: steps each voided support was open (None without voids)
     support_open_steps: np.ndarray | None = None
 
-    @property
-    def support_compression_max_m(self) -> np.ndarray:
-        r"""Largest compression of each support beyond its void (m): the deflection that feeds
-        the settlement law, :math:`\max(0, \max_t u_s - g_j)`; the sleeper deflection where
-        no void exists."""
-        if self.void_m is None:
-            return self.sleeper_deflection_max_m
-        d = self.sleeper_deflection_max_m
-        return np.where(self.void_m > 0, np.maximum(d - self.void_m, 0.0), d)
+    #: largest compression of each support beyond its void (m), the law's d:
+    #: max(0, max_t u_s - g_j) where a void exists, the sleeper deflection elsewhere (None
+    #: without voids: then it is ``sleeper_deflection_max_m``)
+    support_compression_max_m: np.ndarray | None = None
 
     @property
     def contact_loss_s(self) -> np.ndarray:

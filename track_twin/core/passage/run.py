@@ -182,6 +182,8 @@ def _execute(P: Problem, name, static_loads, speed, t, wheel_x, backend, t_start
         newton_iterations_max=out["newton_max"], backend="c" if use_c else ("numpy-voids" if voids is not None else "numpy"),
         wall_time_s=wall, final_state=out["state"],
         void_m=voids, support_open_steps=out.get("support_open_steps"),
+        support_compression_max_m=None if voids is None else
+        np.where(voids > 0, np.maximum(out["d_max"] - voids, 0.0), out["d_max"]),
     )
 
 
