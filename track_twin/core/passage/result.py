@@ -26,6 +26,8 @@ class PassageResult:
     ballast_compression_max_m, rail_seat_load_max_n, rail_seat_load_min_n : (ns,)
     node_x_m, rail_deflection_max_m, rail_deflection_min_m : (nn,)
     monitor_sleepers : (nm,) sleeper indices, monitor_deflection_m : (nt, nm)
+    void_m, support_open_steps : (ns,) or None, passages over voided sleepers
+        (:mod:`.voids`); ``support_compression_max_m`` is then the law's d
     success, message : the integration status (Newton non-convergence is reported here)
     """
 
@@ -57,6 +59,15 @@ class PassageResult:
     backend: str
     wall_time_s: float
     final_state: dict = field(repr=False, default_factory=dict)
+    #: void under each sleeper at rest (m) when the passage ran over voided sleepers, else None
+    void_m: np.ndarray | None = None
+    #: steps each voided support was open (None without voids)
+    support_open_steps: np.ndarray | None = None
+
+    #: largest compression of each support beyond its void (m), the law's d:
+    #: max(0, max_t u_s - g_j) where a void exists, the sleeper deflection elsewhere (None
+    #: without voids: then it is ``sleeper_deflection_max_m``)
+    support_compression_max_m: np.ndarray | None = None
 
     @property
     def contact_loss_s(self) -> np.ndarray:
