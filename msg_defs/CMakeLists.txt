@@ -12,6 +12,9 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SettlementState.msg"
   "msg/TrackQuality.msg"
   "msg/VehicleState.msg"
+  "msg/TrackSurvey.msg"
+  "msg/WaysideSensors.msg"
+  "msg/TrainEvent.msg"
   "srv/GetState.srv"
   "srv/Reset.srv"
   DEPENDENCIES std_msgs

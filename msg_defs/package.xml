@@ -5,7 +5,8 @@
   <version>0.1.0</version>
   <description>Interfaces of the track_twin digital twin of a ballasted high-speed railway track:
     track geometry, train passage (wheel-rail contact forces), track response, ballast settlement,
-    EN 13848 track quality and live vehicle state, plus services to query and reset the twin.
+    EN 13848 track quality and live vehicle state, measured field data (track-geometry surveys,
+    wayside sensor samples, train events), plus services to query and reset the twin.
     SI units; vertical displacements and forces positive DOWN, levels positive UP.</description>
   <maintainer email="track-twin@example.invalid">track_twin developers</maintainer>
   <license>Apache-2.0</license>
