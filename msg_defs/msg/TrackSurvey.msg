@@ -4,7 +4,7 @@
 # referencing (not the model's x, which starts at 0 at the section start).
 # Levels are positive UP (a settled sleeper lowers the level); NaN marks a missing sample.
 
-std_msgs/Header header      # stamp: survey date at 00:00 UTC (or the run's start); frame_id: "line"
+std_msgs/Header header      # stamp: the survey date at 00:00 UTC; frame_id: "line"
 string line_id              # identifier of the line, e.g. "LAV-MAD-SEV"
 string track_id             # identifier of the track on the line, e.g. "1"
 string date                 # ISO 8601 date of the survey (YYYY-MM-DD), "" when unknown

@@ -70,3 +70,22 @@ def test_schemas_are_this_trees_definitions():
         assert text.startswith((MSG_DIR / f"{name}.msg").read_text())
         assert "MSG: std_msgs/Header" in text
         assert type_hash(f"track_twin_msgs/msg/{name}").startswith("RIHS01_")
+
+
+def test_serialize_zeroes_the_padding():
+    """rclpy leaves CDR alignment padding uninitialised; serialize() zeroes it, so the same
+    message always gives the same bytes and decodes unchanged."""
+    from rclpy.serialization import deserialize_message
+
+    from track_twin.bag import serialize
+    from track_twin.bag.cdr import _struct
+
+    for _, m in _messages():
+        a = serialize(m)
+        assert a == serialize(m)
+        pads: list = []
+        _struct(0, m, pads)
+        assert pads, "these messages have padding (string then float64)"
+        for lo, hi in pads:
+            assert a[4 + lo : 4 + hi] == bytes(hi - lo)
+        assert _plain(deserialize_message(a, type(m))).keys() == _plain(m).keys()

@@ -23,56 +23,59 @@ _PRIMITIVE = {
 }  # fmt: skip
 
 
-def _align(pos: int, size: int) -> int:
-    return (pos + size - 1) // size * size
+def _align(pos: int, size: int, pads: list | None = None) -> int:
+    new = (pos + size - 1) // size * size
+    if pads is not None and new > pos:
+        pads.append((pos, new))
+    return new
 
 
-def _string(pos: int, value: Any) -> int:
-    pos = _align(pos, 4) + 4
+def _string(pos: int, value: Any, pads: list | None) -> int:
+    pos = _align(pos, 4, pads) + 4
     data = value.encode("utf-8") if isinstance(value, str) else bytes(value)
     return pos + len(data) + 1
 
 
-def _element(pos: int, ftype: str, value: Any) -> int:
+def _element(pos: int, ftype: str, value: Any, pads: list | None) -> int:
     """Position after one element of type ``ftype`` (no array/sequence) starting at ``pos``."""
     size = _PRIMITIVE.get(ftype)
     if size is not None:
-        return _align(pos, size) + size
+        return _align(pos, size, pads) + size
     if ftype == "string" or ftype.startswith("string<"):
-        return _string(pos, value)
+        return _string(pos, value, pads)
     if ftype == "wstring" or ftype.startswith("wstring<"):
         raise TypeError("wstring fields are not supported")
-    return _struct(pos, value)
+    return _struct(pos, value, pads)
 
 
-def _elements(pos: int, inner: str, value: Any, n: int) -> int:
+def _elements(pos: int, inner: str, value: Any, n: int, pads: list | None) -> int:
     """Position after ``n`` elements of type ``inner`` (the items of ``value``) from ``pos``."""
     size = _PRIMITIVE.get(inner)
     if size is not None:
-        return _align(pos, size) + n * size
+        return _align(pos, size, pads) + n * size
     for item in value:
-        pos = _element(pos, inner, item)
+        pos = _element(pos, inner, item, pads)
     return pos
 
 
-def _field(pos: int, ftype: str, value: Any) -> int:
+def _field(pos: int, ftype: str, value: Any, pads: list | None) -> int:
     if ftype.startswith("sequence<"):
         inner = ftype[len("sequence<") : -1].split(",")[0].strip()
-        pos = _align(pos, 4) + 4
+        pos = _align(pos, 4, pads) + 4
         n = len(value)
-        return pos if n == 0 else _elements(pos, inner, value, n)
+        return pos if n == 0 else _elements(pos, inner, value, n, pads)
     if ftype.endswith("]"):
         inner, _, count = ftype[:-1].rpartition("[")
-        return _elements(pos, inner, value, int(count))
-    return _element(pos, ftype, value)
+        return _elements(pos, inner, value, int(count), pads)
+    return _element(pos, ftype, value, pads)
 
 
-def _struct(pos: int, msg: Any) -> int:
+def _struct(pos: int, msg: Any, pads: list | None = None) -> int:
     fields = type(msg).get_fields_and_field_types()
     if not fields:  # an empty struct is serialised as one dummy uint8
         return pos + 1
     for name, ftype in fields.items():
-        pos = _field(pos, ftype, getattr(msg, name))
+        pos = _field(pos, ftype, getattr(msg, name), pads)
     return pos
 
 
@@ -82,14 +85,22 @@ def cdr_size(msg: Any) -> int:
 
 
 def serialize(msg: Any) -> bytes:
-    """CDR bytes of an rclpy message, without rmw_fastrtps's trailing estimate bytes."""
+    """CDR bytes of an rclpy message, without rmw_fastrtps's trailing estimate bytes.
+
+    The alignment padding, which rclpy leaves uninitialised, is zeroed: the same message gives
+    the same bytes (a bag written twice from the same data is identical).
+    """
     from rclpy.serialization import serialize_message
 
     data = serialize_message(msg)
+    pads: list[tuple[int, int]] = []
     try:
-        n = cdr_size(msg)
+        n = 4 + _struct(0, msg, pads)
     except TypeError:
         return data  # wstring: keep rclpy's buffer as it is
     if n > len(data):
         raise ValueError(f"CDR size of {type(msg).__name__} computed as {n} > {len(data)} serialised bytes")
-    return data[:n]
+    out = bytearray(data[:n])
+    for a, b in pads:  # offsets are relative to the payload after the 4-byte header
+        out[4 + a : 4 + b] = bytes(b - a)
+    return bytes(out)

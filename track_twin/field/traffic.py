@@ -102,9 +102,13 @@ class TrainEvent:
 
 @dataclass(frozen=True, eq=False)
 class TrainEvents:
-    """The trains over the section in time order (non-decreasing)."""
+    """The trains over the section in time order (non-decreasing).
+
+    ``detector_chainage_m``: chainage of the detector that timed them, m (NaN: unknown).
+    """
 
     events: tuple[TrainEvent, ...]
+    detector_chainage_m: float = math.nan
 
     def __post_init__(self) -> None:
         ev = tuple(self.events)
@@ -112,6 +116,7 @@ class TrainEvents:
             if ev[i].time < ev[i - 1].time:
                 raise InputError(f"train event {i} ({ev[i].time.isoformat()}) is before event {i - 1}: time runs backwards")
         object.__setattr__(self, "events", ev)
+        object.__setattr__(self, "detector_chainage_m", float(self.detector_chainage_m))
 
     def __len__(self) -> int:
         return len(self.events)
@@ -142,7 +147,7 @@ class TrainEvents:
 
     def between(self, start: dt.datetime, end: dt.datetime) -> "TrainEvents":
         """The trains with ``start <= time < end``."""
-        return TrainEvents(tuple(e for e in self.events if start <= e.time < end))
+        return TrainEvents(tuple(e for e in self.events if start <= e.time < end), self.detector_chainage_m)
 
 
 def _floats(text: str, what: str) -> list[float]:
@@ -211,15 +216,26 @@ def read_train_events_csv(path: str | Path) -> TrainEvents:
         raise InputError(f"{name}: not a train-event CSV (no '# format: {FORMAT_TAG}' line)")
     if header is None:
         raise InputError(f"{name}: no header line")
-    return TrainEvents(tuple(events))
+    det = math.nan
+    if meta.get("detector_chainage_m"):
+        try:
+            det = float(meta["detector_chainage_m"])
+        except ValueError:
+            raise InputError(f"{name}: detector_chainage_m {meta['detector_chainage_m']!r} is not a number") from None
+    return TrainEvents(tuple(events), det)
 
 
 def write_train_events_csv(target: str | Path | IO[str], events: Iterable[TrainEvent]) -> None:
-    """Write train events as a train-event CSV to a path or text stream."""
+    """Write train events (a :class:`TrainEvents` keeps its detector chainage) as a train-event
+    CSV to a path or text stream."""
+    det = getattr(events, "detector_chainage_m", math.nan)
     own = isinstance(target, (str, Path))
     f = open(target, "w", encoding="utf-8", newline="") if own else target
     try:
-        f.write(f"# format: {FORMAT_TAG}\n" + ",".join(HEADER) + "\n")
+        f.write(f"# format: {FORMAT_TAG}\n")
+        if math.isfinite(det):
+            f.write(f"# detector_chainage_m: {det!r}\n")
+        f.write(",".join(HEADER) + "\n")
         for e in events:
             pos = ";".join(f"{x:.6g}" for x in e.axle_position_m)
             load = ";".join(f"{x / 1e3:.5g}" for x in e.static_axle_load_n)
