@@ -171,13 +171,16 @@ def _survey_of(msg) -> Survey:
                   track_id=msg.track_id, step_m=msg.step_m, source=msg.source)
 
 
-def read_measured_bag(bag_dir: str | Path, require: Iterable[str] = ()) -> MeasuredRun:
+def read_measured_bag(
+    bag_dir: str | Path, require: Iterable[str] = (), *, end: dt.datetime | None = None
+) -> MeasuredRun:
     """Read a measured-run bag back into field types.
 
     Parameters
     ----------
     bag_dir : the bag directory (or its ``.mcap``)
     require : topic names that must be present (e.g. ``("/field/survey", "/field/train_events")``)
+    end : read only what was measured before this time (aware); default: everything
 
     Raises
     ------
@@ -196,7 +199,8 @@ def read_measured_bag(bag_dir: str | Path, require: Iterable[str] = ()) -> Measu
         if missing:
             raise BagError(f"{bag_dir}: no {missing[0]} topic (a measured run needs it); topics: {', '.join(sorted(present)) or 'none'}")
         names = [t.name for t in FIELD_TOPICS if t.name in present]
-        for m in r.messages(names) if names else ():
+        end_ns = None if end is None else _ns(end)
+        for m in r.messages(names, end_ns=end_ns) if names else ():
             msg = m.decode()
             stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
             if m.topic == SURVEY.name:

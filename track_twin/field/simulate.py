@@ -19,7 +19,9 @@ The truth differs from the default in: the Guérin coefficients α, β (drawn in
 paper's Table 1 range), a ballast stiffness that varies along the track (a sinusoid of ±20 %)
 with one weak sleeper (a tenth of the stiffness: a voided, hanging sleeper), the initial
 irregularity (another seed, D1 max 2.5 mm: a well-maintained line), and the measurement errors above.  Everything is drawn
-from ``numpy.random.default_rng(seed)``: the same seed gives the same bits.
+from streams spawned from ``numpy.random.SeedSequence(seed)`` (truth, traffic, sensor noise,
+surveys): the same seed gives the same bits, and a shorter run of the same seed the same
+truth, first days of trains, first recorded passage and first survey.
 
 How the physics is sampled
 --------------------------
@@ -252,14 +254,19 @@ def simulate_run(settings: SimulationSettings | None = None, progress=None) -> S
     from ..scenario.prediction import build_prediction
 
     s = settings or SimulationSettings()
-    rng = np.random.default_rng(int(s.seed))
+    # independent streams for the truth, the traffic, the sensor noise and the surveys: a shorter
+    # run of the same seed draws the same truth, the same first days of trains, the same first
+    # recorded passage and the same first survey
+    rng, rng_traffic, rng_sensor, rng_survey = (
+        np.random.default_rng(q) for q in np.random.SeedSequence(int(s.seed)).spawn(4)
+    )
     # -- the hidden truth ------------------------------------------------------------------
     alpha_mm = float(math.exp(rng.uniform(*np.log(ALPHA_MM_RANGE))))
     beta = float(rng.uniform(*BETA_RANGE))
     band_mid = 0.5 * (s.speed_band_kmh[0] + s.speed_band_kmh[1])
     cfg0 = TrackConfig()
     n_sl = cfg0.n_bays + 1
-    x_sl = np.arange(n_sl) * cfg0.sleeper_spacing_m
+    x_sl = np.round(np.arange(n_sl) * cfg0.sleeper_spacing_m, 9)  # 52.2, not 52.199999999999996
     weak = int(rng.integers(round(35.0 / cfg0.sleeper_spacing_m), round(55.0 / cfg0.sleeper_spacing_m) + 1))
     weak_factor = 0.1
     wavelength = float(rng.uniform(15.0, 40.0))
@@ -297,7 +304,7 @@ def simulate_run(settings: SimulationSettings | None = None, progress=None) -> S
         return res
 
     # -- traffic and the loop ----------------------------------------------------------------
-    events = TrainEvents(_events(s, rng, axle_load).events, CHAINAGE_ORIGIN_M + base.passage.start_x_m)
+    events = TrainEvents(_events(s, rng_traffic, axle_load).events, CHAINAGE_ORIGIN_M + base.passage.start_x_m)
     days = int(s.days)
     survey_days = [0, days // 3, (2 * days) // 3, days]
     survey_times = tuple(s.start + dt.timedelta(days=d) for d in survey_days)  # midnight, before traffic
@@ -350,7 +357,7 @@ def simulate_run(settings: SimulationSettings | None = None, progress=None) -> S
         fine = np.column_stack([sig, acc])  # (n, 5): D01..D04, A01
         coarse = fine.reshape(-1, decim, fine.shape[1]).mean(axis=1).T
         sigma = np.array([noise["sleeper_displacement_m"]] * len(disp_sleepers) + [noise["acceleration_m_s2"]])
-        coarse = coarse + sigma[:, None] * rng.standard_normal(coarse.shape)
+        coarse = coarse + sigma[:, None] * rng_sensor.standard_normal(coarse.shape)
         passages.append(SensorPassage(len(passages), ev.time, SENSOR_RATE_HZ, coarse))
         sensor_events.append(i)
         done += 1
@@ -365,16 +372,16 @@ def simulate_run(settings: SimulationSettings | None = None, progress=None) -> S
     gaps: list[dict[str, Any]] = []
     for k, (t, tau_k) in enumerate(zip(survey_times, taus)):
         truth_level = np.interp(xs, grid, level_of(tau_k))
-        left = truth_level + noise["survey_level_m"] * rng.standard_normal(xs.size)
-        right = truth_level + noise["survey_level_m"] * rng.standard_normal(xs.size)
+        left = truth_level + noise["survey_level_m"] * rng_survey.standard_normal(xs.size)
+        right = truth_level + noise["survey_level_m"] * rng_survey.standard_normal(xs.size)
         keep = np.ones(xs.size, bool)
         if k == 1:  # a run of missing samples (the car's sensor dropped out)
-            j = int(rng.integers(40, xs.size - 60))
+            j = int(rng_survey.integers(40, xs.size - 60))
             left[j:j + 12] = np.nan
             right[j:j + 12] = np.nan
             gaps.append({"survey": k + 1, "kind": "missing samples (nan)", "from_x_m": float(xs[j]), "to_x_m": float(xs[j + 11])})
         if k == 2:  # missing rows (the export skipped them)
-            j = int(rng.integers(40, xs.size - 60))
+            j = int(rng_survey.integers(40, xs.size - 60))
             keep[j:j + 6] = False
             gaps.append({"survey": k + 1, "kind": "missing rows", "from_x_m": float(xs[j]), "to_x_m": float(xs[j + 5])})
         chain = np.round(CHAINAGE_ORIGIN_M + xs + offsets[k], 4)
