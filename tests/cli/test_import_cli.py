@@ -64,7 +64,7 @@ def test_sensor_off_the_track(csvs, tmp_path, capsys):
     text = open(files["sensor_table"]).read().replace("D01,98", "D01,99", 1)
     table.write_text(text)
     _fails(_args(files, tmp_path / "b", sensor_table=str(table)), capsys,
-           "sensor D01 at chainage 99")
+           "sensor D01 at chainage 99039.600 m is off the track (the surveyed section runs from")
     assert not (tmp_path / "b").exists()
 
 

@@ -189,13 +189,14 @@ class SensorTable:
                 return s
         raise KeyError(sensor_id)
 
-    def check_on_track(self, start_m: float, end_m: float) -> None:
-        """Refuse sensors whose chainage is outside ``[start_m, end_m]`` (the section, m)."""
+    def check_on_track(self, start_m: float, end_m: float, what: str = "the section") -> None:
+        """Refuse sensors whose chainage is outside ``[start_m, end_m]`` (m); ``what`` names
+        that stretch in the message."""
         for s in self.sensors:
             if not (start_m - 1e-6 <= s.chainage_m <= end_m + 1e-6):
                 raise InputError(
                     f"sensor {s.sensor_id} at chainage {s.chainage_m:.3f} m is off the track "
-                    f"(the section runs from {start_m:.3f} to {end_m:.3f} m)"
+                    f"({what} runs from {start_m:.3f} to {end_m:.3f} m)"
                 )
 
 

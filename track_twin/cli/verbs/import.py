@@ -56,9 +56,9 @@ def run(args: argparse.Namespace) -> int:
     if args.sensors is not None:
         table = read_sensor_table(args.sensor_table)
         try:
-            table.check_on_track(start, end)
+            table.check_on_track(start, end, "the surveyed section")
         except InputError as e:
-            raise InputError(f"{args.sensor_table}: {e} covered by the surveys") from None
+            raise InputError(f"{args.sensor_table}: {e}") from None
         record = read_sensor_csv(args.sensors, table, allow_missing=args.allow_missing)
     counts = write_measured_bag(out, surveys=surveys, sensors=record, events=events)
     wall = time.perf_counter() - t0
