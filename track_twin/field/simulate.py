@@ -56,6 +56,7 @@ import scipy.sparse as sp
 from ..core.errors import ConfigError, InputError
 from ..core.settlement import GuerinLaw, guerin_alpha_si
 from ..core.track import Track, TrackConfig
+from .sensor_model import sensor_response
 from .sensors import Sensor, SensorPassage, SensorRecord, SensorTable
 from .survey import Survey
 from .traffic import TrainEvent, TrainEvents
@@ -218,27 +219,6 @@ def _events(settings: SimulationSettings, rng: np.random.Generator, axle_load_n:
     return TrainEvents(tuple(out))
 
 
-def _train_signal(single: np.ndarray, dt_s: float, speed: float, axles_m: np.ndarray, decim: int) -> np.ndarray:
-    """Sensor signals of a whole train from the single-axle response ``single`` (nt, ns).
-
-    Each axle's response is the single one delayed by its distance over the speed (linear
-    interpolation at the 10 kHz step); the sum is averaged over blocks of ``decim`` steps.
-    """
-    nt, ns = single.shape
-    delays = axles_m / speed
-    n_total = nt + int(math.ceil(delays[-1] / dt_s)) + 1
-    n_total -= n_total % decim
-    t = np.arange(n_total) * dt_s
-    t_single = np.arange(nt) * dt_s
-    out = np.zeros((n_total, ns))
-    for d in delays:
-        for j in range(ns):
-            # outside the single passage the axle is > 20 m from every sensor (far field, < 1e-9
-            # of the peak): zero
-            out[:, j] += np.interp(t - d, t_single, single[:, j], left=0.0, right=0.0)
-    return out
-
-
 def simulate_run(settings: SimulationSettings | None = None, progress=None) -> SyntheticRun:
     """Make a synthetic measured run (module docstring).
 
@@ -325,7 +305,6 @@ def simulate_run(settings: SimulationSettings | None = None, progress=None) -> S
     passages: list[SensorPassage] = []
     sensor_events: list[int] = []
     tau_at_block: list[np.ndarray] = []
-    decim = int(round(1.0 / (SENSOR_RATE_HZ * base.integration.dt_s)))
     survey_block = {}  # block index at which each survey (after the first) is taken
     k_block = 0
     for si, (a, b) in enumerate(zip(survey_times, survey_times[1:])):
@@ -343,22 +322,17 @@ def simulate_run(settings: SimulationSettings | None = None, progress=None) -> S
             k_block += 1
         survey_block[si + 1] = k_block
         taus.append(tau.copy())
+    sensor_x = [s_.chainage_m - CHAINAGE_ORIGIN_M for s_ in table.sensors]
+    sensor_q = [s_.quantity for s_ in table.sensors]
+    sigma = np.array([noise["sleeper_displacement_m"] if q == "sleeper_displacement" else noise["acceleration_m_s2"]
+                      for q in sensor_q])
     for k in chosen_blocks:
         i = blocks[k][0]
         ev = events.events[i]
-        res = passage(level_of(tau_at_block[k]), ev.speed_m_s)
-        cols = [list(res.monitor_sleepers).index(j) for j in disp_sleepers]
-        single = res.monitor_deflection_m[:, cols]
-        sig = _train_signal(single, res.dt_s, ev.speed_m_s, ev.axle_position_m, decim)
-        dt_s = res.dt_s
-        acc = np.zeros(sig.shape[0])
-        wk = disp_sleepers.index(weak)
-        acc[1:-1] = (sig[2:, wk] - 2.0 * sig[1:-1, wk] + sig[:-2, wk]) / dt_s**2
-        fine = np.column_stack([sig, acc])  # (n, 5): D01..D04, A01
-        coarse = fine.reshape(-1, decim, fine.shape[1]).mean(axis=1).T
-        sigma = np.array([noise["sleeper_displacement_m"]] * len(disp_sleepers) + [noise["acceleration_m_s2"]])
-        coarse = coarse + sigma[:, None] * rng_sensor.standard_normal(coarse.shape)
-        passages.append(SensorPassage(len(passages), ev.time, SENSOR_RATE_HZ, coarse))
+        clean = sensor_response(base, level_of(tau_at_block[k]), ev.speed_m_s, ev.axle_position_m, sensor_x,
+                                sensor_q, SENSOR_RATE_HZ)
+        noisy = clean + sigma[:, None] * rng_sensor.standard_normal(clean.shape)
+        passages.append(SensorPassage(len(passages), ev.time, SENSOR_RATE_HZ, noisy))
         sensor_events.append(i)
         done += 1
         if progress:
