@@ -67,6 +67,8 @@ __all__ = [
     "SyntheticRun",
     "VariableSupportTrack",
     "simulate_run",
+    "truth_scenario",
+    "write_run_csvs",
 ]
 
 #: Chainage of the model's x = 0 (km 98.000).
@@ -427,3 +429,17 @@ def write_run_csvs(run: SyntheticRun, out_dir) -> dict[str, str]:
     write_train_events_csv(d / "train_events.csv", run.events)
     out["train_events"] = str(d / "train_events.csv")
     return out
+
+
+def truth_scenario(truth):
+    """The passage scenario of a run's truth (a ``truth.yaml`` mapping): the truth config's
+    track, vehicle, passage and initial irregularity, with the per-sleeper ballast stiffness.
+
+    Returns ``(scenario, level0_m)``: the :class:`~track_twin.scenario.assemble.Scenario` and
+    the initial rail level on its profile grid (m, up; the geometry of the first survey).
+    """
+    from ..scenario.prediction import build_prediction
+
+    base = build_prediction(dict(truth["config"])).scenarios[0]
+    track = VariableSupportTrack(base.track.config, truth["ballast_stiffness"]["per_sleeper_n_per_m"])
+    return dataclasses.replace(base, track=track), np.asarray(base.profile.level_m, dtype=float)
