@@ -307,9 +307,8 @@ def simulate_run(settings: SimulationSettings | None = None, progress=None) -> S
     passages: list[SensorPassage] = []
     sensor_events: list[int] = []
     tau_at_block: list[np.ndarray] = []
-    survey_block = {}  # block index at which each survey (after the first) is taken
     k_block = 0
-    for si, (a, b) in enumerate(zip(survey_times, survey_times[1:])):
+    for b in survey_times[1:]:
         i1 = int(np.searchsorted(ev_times, b.timestamp()))
         while k_block < len(blocks) and blocks[k_block][1] <= i1:
             p, q = blocks[k_block]
@@ -322,7 +321,6 @@ def simulate_run(settings: SimulationSettings | None = None, progress=None) -> S
             if progress:
                 progress(done, total, f"block {k_block + 1}/{len(blocks)}")
             k_block += 1
-        survey_block[si + 1] = k_block
         taus.append(tau.copy())
     sensor_x = [s_.chainage_m - CHAINAGE_ORIGIN_M for s_ in table.sensors]
     sensor_q = [s_.quantity for s_ in table.sensors]
