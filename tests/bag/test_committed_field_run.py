@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from track_twin.bag.measured import read_measured_bag
-from track_twin.field.simulate import SimulationSettings, simulate_run
+from track_twin.scenario.field_simulation import SimulationSettings, simulate_run
 
 RUN = Path(__file__).resolve().parents[2] / "bags" / "field_synthetic"
 TOPICS = ("/field/survey", "/field/sensors", "/field/train_events")

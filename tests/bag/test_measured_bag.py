@@ -8,7 +8,7 @@ import pytest
 from track_twin.bag import BagError, BagReader
 from track_twin.bag.measured import read_measured_bag, write_measured_bag
 from track_twin.bag.qos import parse_profiles
-from track_twin.field.simulate import SimulationSettings, simulate_run
+from track_twin.scenario.field_simulation import SimulationSettings, simulate_run
 
 
 @pytest.fixture(scope="module")

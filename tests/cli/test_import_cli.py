@@ -9,7 +9,7 @@ import pytest
 
 from track_twin.bag.measured import read_measured_bag, write_measured_bag
 from track_twin.cli import main
-from track_twin.field.simulate import SimulationSettings, simulate_run, write_run_csvs
+from track_twin.scenario.field_simulation import SimulationSettings, simulate_run, write_run_csvs
 
 
 @pytest.fixture(scope="module")

@@ -15,7 +15,7 @@ from track_twin.core.errors import InputError
 from track_twin.field.compare import align_lag, compare_passage, compare_survey
 from track_twin.field.sensor_model import sensor_response
 from track_twin.field.sensors import Sensor, SensorPassage, SensorTable
-from track_twin.field.simulate import truth_scenario
+from track_twin.scenario.field_simulation import truth_scenario
 
 RUN = Path(__file__).resolve().parents[2] / "bags" / "field_synthetic"
 UTC = dt.timezone.utc

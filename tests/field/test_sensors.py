@@ -166,8 +166,8 @@ class Block(importlib.abc.MetaPathFinder):
             raise ImportError(f"blocked: {name}")
         return None
 sys.meta_path.insert(0, Block())
-import track_twin.field.sensors, track_twin.field.traffic, track_twin.field.simulate, track_twin.field.compare, track_twin.field.sensor_model
-from track_twin.field.simulate import simulate_run, SimulationSettings
+import track_twin.field.sensors, track_twin.field.traffic, track_twin.scenario.field_simulation, track_twin.field.compare, track_twin.field.sensor_model
+from track_twin.scenario.field_simulation import simulate_run, SimulationSettings
 simulate_run(SimulationSettings(days=3, trains_per_day=1, increments=1))
 print("ok")
 """

@@ -10,7 +10,8 @@ and with readers nobody here wrote (``rosbags``, ``mcap-ros2-support``).
 >>> BagReader("bags/run1").topics["/chatter"].message_count      # doctest: +SKIP
 1
 
-May import: the standard library, mcap, PyYAML, :mod:`track_twin.core` (errors),
+May import: the standard library, mcap, PyYAML, :mod:`track_twin.core` (errors), the pure
+:mod:`track_twin.field` types (a measured run written to and read from a bag, :mod:`.measured`),
 :mod:`track_twin.ros_env` (where the message definitions are installed) and, lazily, rclpy's
 message serialisation and the message packages; never an rclpy node or executor, so that bags
 are written and read without a running ROS graph.

@@ -38,7 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _simulate(args: argparse.Namespace) -> int:
     from ...bag.measured import write_measured_bag
     from ...bag.qos import dump_yaml
-    from ...field.simulate import SimulationSettings, simulate_run, write_run_csvs
+    from ...scenario.field_simulation import SimulationSettings, simulate_run, write_run_csvs
 
     out = Path(args.out)
     if out.exists() and (not out.is_dir() or any(out.iterdir())):

@@ -56,10 +56,10 @@ import scipy.sparse as sp
 from ..core.errors import ConfigError, InputError
 from ..core.settlement import GuerinLaw, guerin_alpha_si
 from ..core.track import Track, TrackConfig
-from .sensor_model import sensor_response
-from .sensors import Sensor, SensorPassage, SensorRecord, SensorTable
-from .survey import Survey
-from .traffic import TrainEvent, TrainEvents
+from ..field.sensor_model import sensor_response
+from ..field.sensors import Sensor, SensorPassage, SensorRecord, SensorTable
+from ..field.survey import Survey
+from ..field.traffic import TrainEvent, TrainEvents
 
 __all__ = [
     "CHAINAGE_ORIGIN_M",
@@ -233,7 +233,7 @@ def simulate_run(settings: SimulationSettings | None = None, progress=None) -> S
     -------
     SyntheticRun
     """
-    from ..scenario.prediction import build_prediction
+    from .prediction import build_prediction
 
     s = settings or SimulationSettings()
     # independent streams for the truth, the traffic, the sensor noise and the surveys: a shorter
@@ -408,9 +408,9 @@ def write_run_csvs(run: SyntheticRun, out_dir) -> dict[str, str]:
     """
     from pathlib import Path
 
-    from .sensors import write_sensor_csv, write_sensor_table
-    from .survey import write_survey_csv
-    from .traffic import write_train_events_csv
+    from ..field.sensors import write_sensor_csv, write_sensor_table
+    from ..field.survey import write_survey_csv
+    from ..field.traffic import write_train_events_csv
 
     d = Path(out_dir)
     d.mkdir(parents=True, exist_ok=True)
@@ -436,7 +436,7 @@ def truth_scenario(truth):
     Returns ``(scenario, level0_m)``: the :class:`~track_twin.scenario.assemble.Scenario` and
     the initial rail level on its profile grid (m, up; the geometry of the first survey).
     """
-    from ..scenario.prediction import build_prediction
+    from .prediction import build_prediction
 
     base = build_prediction(dict(truth["config"])).scenarios[0]
     track = VariableSupportTrack(base.track.config, truth["ballast_stiffness"]["per_sleeper_n_per_m"])

@@ -10,7 +10,7 @@ import pytest
 
 from track_twin.core.settlement import GUERIN_SETS
 from track_twin.core.track import Track, TrackConfig
-from track_twin.field.simulate import (
+from track_twin.scenario.field_simulation import (
     CHAINAGE_ORIGIN_M,
     S103_AXLES_M,
     SimulationSettings,
