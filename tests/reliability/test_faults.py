@@ -257,13 +257,17 @@ def test_two_sections_side_by_side_on_one_domain(twin, ros_procs, tmp_path):
     (["--domain-id", "400"], "`--domain-id` must be an integer 0..232, got 400"),
     (["--heartbeat-timeout", "1"], "`--heartbeat-timeout` must be >= 2 and <= 3600 s"),
     (["--heartbeat-timeout", "nan"], "`--heartbeat-timeout` must be >= 2 and <= 3600 s"),
-    (["--timeout", "nan"], "`--timeout` must be > 0 s, got nan"),
+    (["--timeout", "nan"], "argument --timeout: must be in (0, 1e+06] s, got nan"),
 ])
 def test_run_options_refused_in_one_line_before_anything_starts(tmp_path, capsys, monkeypatch, args, message):
     from track_twin.cli import main
 
     monkeypatch.chdir(tmp_path)
-    assert main(["run", "--bag", str(tmp_path / "b"), *args]) == 1
+    try:
+        code = main(["run", "--bag", str(tmp_path / "b"), *args])
+    except SystemExit as e:  # refused by the option's own type, as the console script exits
+        code = e.code
+    assert code == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("track-twin run: error: ") and message in err, err
     assert not (tmp_path / "b").exists()

@@ -234,7 +234,7 @@ class _Subscriber:
         self.executor.add_node(self.node)
         decoded: dict[str, Callable[[Any], None]] = {
             "track/settlement": model.on_settlement, "track/quality": model.on_quality,
-            "/diagnostics": lambda m: model.on_diagnostics(m, time.monotonic()),
+            "diagnostics": lambda m: model.on_diagnostics(m, time.monotonic()),
         }
         from rclpy.serialization import deserialize_message
 
