@@ -56,8 +56,17 @@ $(STAMPS)/kernel: $(STAMPS)/python-deps track_twin/core/_kernel.c
 run: setup
 	$(VENV)/bin/track-twin run --config config/paper.yaml
 
-test: setup test-tools
+test: setup test-tools $(STAMPS)/colcon
 	$(PY) -m pytest -q
+
+# colcon in a venv of its own (its EmPy and pytest plugins must not mix with the ROS build tools
+# of the project's venv): the test of how a ROS 2 workspace finds the two packages runs the real
+# crawl.
+$(STAMPS)/colcon: $(PY)
+	mkdir -p $(STAMPS)
+	$(PYTHON) -m venv $(VENV)/colcon
+	$(VENV)/colcon/bin/pip --disable-pip-version-check -q install colcon-core colcon-recursive-crawl colcon-package-information colcon-ros colcon-cmake colcon-python-setup-py
+	touch $@
 
 # The live tests drive the distribution's Chromium headless and run `track-twin watch` in tmux;
 # installed here when missing and we are root (otherwise those tests skip, saying why).
