@@ -16,7 +16,7 @@ from pathlib import Path
 
 from ..core.errors import ConfigError
 
-__all__ = ["add_live_arguments", "bridge_command", "live_children", "live_urls"]
+__all__ = ["LIVE_WAITS", "add_live_arguments", "bridge_command", "live_children", "live_urls"]
 
 NAME = "live_bridge"
 
@@ -32,6 +32,11 @@ def add_live_arguments(parser: argparse.ArgumentParser) -> None:
                         help="dashboard HTTP port of --live (default PORT + 1; -1: no dashboard)")
     parser.add_argument("--host", default="127.0.0.1",
                         help="address the --live servers bind to (default 127.0.0.1: this machine only)")
+
+
+#: Topics the bridge must have subscribed to before the loop starts: what the dashboard draws
+#: (the history of D1 max is built from every quality message) and what a Foxglove layout plots.
+LIVE_WAITS = ("track/geometry", "track/settlement", "track/quality", "train/passage")
 
 
 def bridge_command(*, host: str = "127.0.0.1", port: int = 8765, http_port: int = 8766,

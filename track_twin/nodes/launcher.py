@@ -181,7 +181,9 @@ class GraphLauncher:
     heartbeat_timeout_s : a node whose heartbeat is silent this long stops the run
     run_id : id of this run (default :func:`new_run_id`)
     extra_children : name -> command line of further processes (e.g. the live bridge), started
-        after the nodes with the same environment, supervised and stopped like them
+        after the nodes with the same environment and namespace, supervised and stopped like them
+    extra_waits : name -> topics that extra child must subscribe to before the loop starts (so a
+        live view sees every iteration, not only those after it found the graph)
     """
 
     def __init__(self, config_file: str | None, bag_dir: Path, log_dir: Path, env: dict[str, str], *,
@@ -191,7 +193,8 @@ class GraphLauncher:
                  namespace: str = "/", domain_id: int | None = None, allow_shared_domain: bool = False,
                  heartbeat_timeout_s: float = 5.0, run_id: str | None = None,
                  domain_probe_s: float = DOMAIN_PROBE_S,
-                 extra_children: dict[str, list[str]] | None = None):
+                 extra_children: dict[str, list[str]] | None = None,
+                 extra_waits: dict[str, tuple[str, ...]] | None = None):
         self.config_file = config_file
         self.bag_dir = Path(bag_dir).resolve()
         self.log_dir = Path(log_dir)
@@ -213,6 +216,10 @@ class GraphLauncher:
         self.extra_children = dict(extra_children or {})
         self.names = NODES + tuple(n for n in self.extra_children if n not in NODES)
         self.edges = {self.resolve(t): (pub, subs) for t, (pub, subs) in EDGES.items()}
+        for child, topics in (extra_waits or {}).items():
+            for t in topics:
+                pub, subs = self.edges[self.resolve(t)]
+                self.edges[self.resolve(t)] = (pub, subs + (child,))
         if sim_time:  # the accumulator's service-time clock drives every node's clock
             self.edges[self.clock_topic] = ("settlement_accumulator", ("recorder",) + PHYSICS)
         self.children: dict[str, Child] = {}
@@ -287,7 +294,12 @@ class GraphLauncher:
         env = {**self.env, "ROS_DOMAIN_ID": str(self.domain), LAUNCHER_PID_ENV: str(os.getpid())}
         for name in self.names:
             log = self.log_dir / f"{name}.log"
-            cmd = self.extra_children[name] if name in self.extra_children else self._command(name)
+            if name in self.extra_children:
+                cmd = list(self.extra_children[name])
+                if self.namespace != "/":  # a further --ros-args section: the graph's namespace
+                    cmd += ["--ros-args", "-r", f"__ns:={self.namespace}"]
+            else:
+                cmd = self._command(name)
             with open(log, "w") as out:
                 # a session of its own: a Ctrl-C in the terminal reaches the launcher only, which
                 # stops the children in order; PR_SET_PDEATHSIG (set by the child at start, see

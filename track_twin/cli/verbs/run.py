@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from ...core.errors import ConfigError
-from ...live.launch import add_live_arguments, live_children, live_urls
+from ...live.launch import LIVE_WAITS, add_live_arguments, live_children, live_urls
 from ..api import add_config, add_json, config_of, emit, number
 
 HELP = "run the scenario through the ROS 2 graph (4 nodes + recorder), bag + report"
@@ -114,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
         str(Path(args.config).resolve()) if args.config else None, bag, out / "logs", ros_env(),
         params_file=params, timeout_s=args.timeout, sim_time=args.sim_time, namespace=namespace,
         domain_id=domain, allow_shared_domain=args.allow_shared_domain, heartbeat_timeout_s=args.heartbeat_timeout,
-        extra_children=live,
+        extra_children=live, extra_waits={name: LIVE_WAITS for name in live},
     )
     if live:
         launcher.say(live_urls(args))
