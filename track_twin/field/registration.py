@@ -136,6 +136,7 @@ def register(
     min_overlap_m: float = 100.0,
     min_correlation: float = 0.5,
     max_gap_m: float = 1.0,
+    null_z: float = NULL_Z,
 ) -> Registration:
     """Chainage offset (m) to add to ``other`` so that it lines up with ``ref``.
 
@@ -153,6 +154,10 @@ def register(
         Floor of the correlation accepted (see the module docstring for the data-driven part).
     max_gap_m : float
         Gaps in either survey up to this length (m) are interpolated; longer ones are masked.
+    null_z : float
+        z-score against unrelated profiles the correlation must reach (default 4, see the
+        module docstring); a caller that already knows the surveys are of the same short
+        section (a replay) may lower it and report the correlation.
 
     Returns
     -------
@@ -201,7 +206,7 @@ def register(
     common = np.isfinite(a) & np.isfinite(b)
     neff = _n_effective(np.where(common, a, np.nan), np.where(common, b, np.nan))
     sd0 = 1.0 / math.sqrt(neff)
-    thr = max(min_correlation, NULL_Z * sd0)
+    thr = max(min_correlation, float(null_z) * sd0)
     if j in (0, lags.size - 1) and cc[j] >= thr:
         raise InputError(
             f"the best correlation ({cc[j]:.2f}) is at the edge of the search (offset {lags[j] * h:+.2f} m): "
