@@ -74,6 +74,7 @@ test-tools:
 bench: setup
 	$(VENV)/bin/track-twin bench
 	$(PY) tools/bench_live.py
+	$(PY) tools/bench_replay.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info track_twin/core/*.so msg_defs/build
