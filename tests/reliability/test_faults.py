@@ -151,6 +151,10 @@ def test_kill_9_of_each_child_stops_the_run_and_names_it(twin, ros_procs, tmp_pa
     or — the recorder killed — recovered into <bag>_recovered with every increment it flushed."""
     p, out, bag = _start_long(twin, tmp_path)
     _wait_stderr(ros_procs, p, "iteration 2:", timeout=FIRST_ITERATION_S)
+    if victim == "recorder":
+        # the recorder writes a chunk every flush_period_s (1 s): give it two periods after the
+        # first increment, so that what a kill -9 may lose (the last period) cannot be all of it
+        time.sleep(2.0)
     pids = _pids(out / "logs")
     t0 = time.monotonic()
     os.kill(pids[victim], signal.SIGKILL)
