@@ -14,7 +14,7 @@ import pytest
 from scipy.optimize import minimize
 
 from track_twin.core import carry_over as co
-from track_twin.core.passage import ConstantLoads, PassageConfig, run_passage
+from track_twin.core.passage import ConstantLoads, PassageConfig, kernel_available, run_passage
 from track_twin.core.passage.numpy_loop import run_numpy
 from track_twin.core.passage.problem import prepare
 from track_twin.core.passage.voids import run_numpy_voids
@@ -220,7 +220,7 @@ def test_quasi_static_passage_over_a_hanging_sleeper_matches_the_static_solution
                       passage=PassageConfig(speed_m_s=speed, start_x_m=42.0, end_x_m=48.0,
                                             run_in_m=0.0, lead_in_m=0.0),
                       integration=IntegrationConfig(dt_s=dt), void_m=g)
-    assert res.backend == "numpy-voids" and res.success
+    assert res.backend == ("c-voids" if kernel_available() else "numpy-voids") and res.success
     assert 0 < res.support_open_steps[J] < res.steps  # open at rest, closed under the load
     d_env = np.full(ns, -np.inf)
     rs_env = np.full(ns, -np.inf)

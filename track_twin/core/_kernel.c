@@ -69,6 +69,17 @@ typedef struct {
     const int *node_dof;          /* (nn), -1 constrained */
     int nmon;
     const int *mon_dof;           /* (nmon) */
+    /* voided supports (see the header of the voids part below); nvd = 0: none, and the loop
+     * is today's, operation for operation */
+    int nvd;
+    const int *vd_top, *vd_bot;   /* (nvd) sleeper and ballast DOF of each; bot -1: rigid subgrade */
+    const double *vd_g;           /* (nvd) void at rest, m (> 0) */
+    double kb, cb;                /* ballast spring stiffness N/m and damping N s/m */
+    int Wy;                       /* window length of the stored y_j = A_t^-1 b_j */
+    const int *y_lo;              /* (nvd) first row of each */
+    const double *Y;              /* (nvd, Wy) */
+    const double *H;              /* (nvd, nvd) H[i * nvd + j] = b_i . y_j */
+    int max_set_it;               /* active-set iterations per step */
 } Problem;
 
 typedef struct {
@@ -79,6 +90,8 @@ typedef struct {
     double *d_max, *d_min, *bc_max, *rs_max, *rs_min;  /* (ns) */
     double *w_max, *w_min;        /* (nn) */
     int status, fail_step, newton_total, newton_max;
+    int *open_steps;              /* (nvd) steps each voided support was open */
+    int set_it_max, unsettled;    /* active-set iterations: most in a step, steps not settled */
 } Output;
 
 /*
@@ -285,6 +298,247 @@ static void record(const Problem *P, Output *O, int step, const double *wdisp)
     }
 }
 
+/*
+ * Voided supports (the `voids` carry-over; the numpy reference is track_twin/core/passage/voids.py,
+ * run_numpy_voids, which this follows step for step).  A voided support j pushes only once its
+ * ballast spring's compression c_j = b_j.u has closed the void g_j; written as a correction of the
+ * linear track, M a + C v + K u = f + sum_j r_j b_j with r_j = k_b g_j (closed) or
+ * k_b c_j + c_b c_j' (open), weighted (1 + alpha) R_{n+1} - alpha R_n.  With the open set O the
+ * step matrix is A_O = A_t - S sum_{j in O} b_j b_j^T, S = (1 + alpha)(k_b beta dt^2 + c_b gamma dt).
+ * Instead of refactoring A_O, the kernel keeps the split factor of A_t and uses the Woodbury
+ * identity with the columns y_j = A_t^-1 b_j (stored over a window, like the contact columns):
+ *   A_O^-1 w = A_t^-1 w + Y_O Cap^-1 Y_O^T w,   Cap = I / S - H_OO,   H_ij = b_i . y_j,
+ * Cap symmetric positive definite (A_O keeps the masses).  Per step one banded solve, as without
+ * voids; the active-set iteration (the set of the previous step, solve, the set the new state
+ * gives, until it repeats) then works on the small quantities only: the compressions b_i.a,
+ * the wheel interpolations N_k.a, and the m x m system of the m open supports.  The state
+ * vector is formed once, with the set the iteration settled on.
+ */
+typedef struct {
+    double *R;                    /* (nvd) correction force of the previous step, N */
+    int *open, *guess, *now, *olist;
+    double *cu, *rstar, *cxb, *drho, *c, *beta, *gam;   /* (nvd) */
+    double *Q;                    /* (nw, nvd) Q[k * nvd + j] = N_k . y_j */
+    double *Cap, *CQ;             /* (nvd, nvd) factor of Cap; (nvd, nw) Cap^-1 Q_O^T */
+    double *G0, *nut, *nxb, *Fin; /* (nw, nw), (nw), (nw), (nw) */
+} VoidWork;
+
+static double comp_of(const Problem *P, int j, const double *x)
+{
+    const int b = P->vd_bot[j];
+    return x[P->vd_top[j]] - (b >= 0 ? x[b] : 0.0);
+}
+
+/* Cholesky A = L L^T of an m x m SPD matrix in place (lower triangle); -1 if not SPD */
+static int small_chol(int m, double *A)
+{
+    for (int j = 0; j < m; ++j) {
+        double d = A[j * m + j];
+        for (int k = 0; k < j; ++k) d -= A[j * m + k] * A[j * m + k];
+        if (!(d > 0.0)) return -1;
+        d = sqrt(d);
+        A[j * m + j] = d;
+        for (int i = j + 1; i < m; ++i) {
+            double s = A[i * m + j];
+            for (int k = 0; k < j; ++k) s -= A[i * m + k] * A[j * m + k];
+            A[i * m + j] = s / d;
+        }
+    }
+    return 0;
+}
+
+static void small_chol_solve(int m, const double *L, double *b)
+{
+    for (int i = 0; i < m; ++i) {
+        double s = b[i];
+        for (int k = 0; k < i; ++k) s -= L[i * m + k] * b[k];
+        b[i] = s / L[i * m + i];
+    }
+    for (int i = m - 1; i >= 0; --i) {
+        double s = b[i];
+        for (int k = i + 1; k < m; ++k) s -= L[k * m + i] * b[k];
+        b[i] = s / L[i * m + i];
+    }
+}
+
+/* y_j at DOF d (zero outside its window) */
+static inline double y_at(const Problem *P, int j, int d)
+{
+    const int off = d - P->y_lo[j];
+    return (off >= 0 && off < P->Wy) ? P->Y[(size_t)j * P->Wy + off] : 0.0;
+}
+
+/* Newton on the condensed contact system, F in/out; returns 1 when converged, *it_out the
+ * iterations (the loop of the void-free path, line for line) */
+static int contact_newton(const Problem *P, double *F, const double *G, const double *dstar,
+                          double *J, double *R, int *it_out)
+{
+    const int nw = P->nw;
+    int it = 0, ok = 0;
+    for (it = 1; it <= P->maxit; ++it) {
+        double fmax = 0.0;
+        for (int k = 0; k < nw; ++k) {
+            double dl = dstar[k];
+            for (int j = 0; j < nw; ++j) dl -= G[k * nw + j] * F[j];
+            double dp = dl > 0.0 ? dl : 0.0;
+            double sq = sqrt(dp);
+            R[k] = -(F[k] - P->CH * dp * sq);
+            double kk = 1.5 * P->CH * sq;
+            for (int j = 0; j < nw; ++j) J[k * nw + j] = kk * G[k * nw + j] + (j == k ? 1.0 : 0.0);
+        }
+        if (dense_solve(nw, J, R) != 0) break;
+        for (int k = 0; k < nw; ++k) {
+            F[k] += R[k];
+            if (F[k] < 0.0) F[k] = 0.0;
+            if (fabs(R[k]) > fmax) fmax = fabs(R[k]);
+        }
+        if (fmax <= P->tol) { ok = 1; break; }
+    }
+    *it_out = it;
+    return ok;
+}
+
+/*
+ * The contact and the open set of one step over voided supports.  On entry r = x_base, the
+ * solve of the right-hand side with every voided support closed (its force k_b g_j at n+1);
+ * ut, vt the predictors, qt, qs the vehicle's.  On return O->F, wdisp and r = the new
+ * acceleration less the contact columns' part (added by the caller as without voids), V->open
+ * the settled set.  Returns 0, or 1 when the contact Newton failed (status set).
+ */
+__attribute__((noinline)) static int void_contact(const Problem *P, Output *O, VoidWork *V, int step, double *r,
+                        const double *ut, const double *vt, const double *qt, const double *qs,
+                        const int *ed1, const double *sh1, const double *eta1, const double *g1,
+                        double *wdisp, double *dstar, double *G, double *J, double *R)
+{
+    const int nvd = P->nvd, nw = P->nw, nv = P->nv;
+    const double be = P->beta, ga = P->gamma, dt = P->dt;
+    const double bdt2 = be * dt * dt, opa = 1.0 + P->alpha;
+    const double S = opa * (P->kb * bdt2 + P->cb * ga * dt);
+    for (int j = 0; j < nvd; ++j) {
+        V->cu[j] = comp_of(P, j, ut);
+        V->rstar[j] = P->kb * V->cu[j] + P->cb * comp_of(P, j, vt);
+        V->cxb[j] = comp_of(P, j, r);
+    }
+    for (int k = 0; k < nw; ++k) {
+        double a = 0.0, b = 0.0;
+        for (int m = 0; m < 4; ++m) {
+            int d = ed1[k * 4 + m];
+            a += sh1[k * 4 + m] * ut[d];
+            b += sh1[k * 4 + m] * r[d];
+        }
+        V->nut[k] = a;
+        V->nxb[k] = b;
+        for (int j = 0; j < nvd; ++j) {
+            double q = 0.0;
+            for (int m = 0; m < 4; ++m) q += sh1[k * 4 + m] * y_at(P, j, ed1[k * 4 + m]);
+            V->Q[k * nvd + j] = q;
+        }
+    }
+    if (nv > 0) {   /* condensed flexibility over A_t, as without voids */
+        for (int k = 0; k < nw; ++k)
+            for (int j = 0; j < nw; ++j) {
+                double t = 0.0;
+                for (int l = 0; l < 4; ++l) {
+                    int dj = ed1[j * 4 + l];
+                    double nj = sh1[j * 4 + l];
+                    if (nj == 0.0) continue;
+                    const double *col = P->cols + (size_t)dj * P->W;
+                    int lo = P->win_lo[dj];
+                    for (int m = 0; m < 4; ++m) {
+                        int off = ed1[k * 4 + m] - lo;
+                        if (off >= 0 && off < P->W) t += nj * sh1[k * 4 + m] * col[off];
+                    }
+                }
+                V->G0[k * nw + j] = opa * bdt2 * (t + P->Avinv[P->wheel_dof[k] * nv + P->wheel_dof[j]]);
+            }
+        for (int k = 0; k < nw; ++k) V->G0[k * nw + k] += g1[k];
+    }
+    for (int j = 0; j < nvd; ++j) V->guess[j] = V->open[j];
+    for (int k = 0; k < nw; ++k) V->Fin[k] = O->F[k];
+    int set_it, settled = 0, m = 0;
+    for (set_it = 1; set_it <= P->max_set_it; ++set_it) {
+        m = 0;
+        for (int j = 0; j < nvd; ++j)
+            if (V->guess[j]) { V->olist[m] = j; V->drho[m] = V->rstar[j] - P->kb * P->vd_g[j]; ++m; }
+        /* h0 = x_base + (1+alpha) sum_O drho_j y_j: its compressions and wheel values */
+        for (int i = 0; i < nvd; ++i) {
+            double s = V->cxb[i];
+            for (int a = 0; a < m; ++a) s += opa * V->drho[a] * P->H[(size_t)i * nvd + V->olist[a]];
+            V->c[i] = s;
+        }
+        for (int a = 0; a < m; ++a) {
+            for (int b = 0; b < m; ++b)
+                V->Cap[a * m + b] = (a == b ? 1.0 / S : 0.0) - P->H[(size_t)V->olist[a] * nvd + V->olist[b]];
+            V->beta[a] = V->c[V->olist[a]];
+        }
+        if (m && small_chol(m, V->Cap) != 0) { O->status = 2; O->fail_step = step; return 1; }
+        if (m) small_chol_solve(m, V->Cap, V->beta);
+        for (int k = 0; k < nw; ++k) {   /* CQ = Cap^-1 Q_O^T, column by column */
+            for (int a = 0; a < m; ++a) V->CQ[a * nw + k] = V->Q[k * nvd + V->olist[a]];
+        }
+        if (m) {
+            double *col = V->gam;   /* scratch */
+            for (int k = 0; k < nw; ++k) {
+                for (int a = 0; a < m; ++a) col[a] = V->CQ[a * nw + k];
+                small_chol_solve(m, V->Cap, col);
+                for (int a = 0; a < m; ++a) V->CQ[a * nw + k] = col[a];
+            }
+        }
+        for (int k = 0; k < nw; ++k) {   /* N_k . a* */
+            double s = V->nxb[k];
+            for (int a = 0; a < m; ++a)
+                s += (opa * V->drho[a] + V->beta[a]) * V->Q[k * nvd + V->olist[a]];
+            double w = V->nut[k] + bdt2 * s;
+            wdisp[k] = w;
+            dstar[k] = nv > 0 ? qt[P->wheel_dof[k]] + bdt2 * qs[P->wheel_dof[k]] - w + eta1[k] : 0.0;
+        }
+        if (nv == 0) {
+            for (int k = 0; k < nw; ++k) O->F[k] = P->Fpresc[(size_t)step * nw + k];
+        } else {
+            for (int k = 0; k < nw; ++k)
+                for (int j = 0; j < nw; ++j) {
+                    double t = 0.0;
+                    for (int a = 0; a < m; ++a) t += V->Q[k * nvd + V->olist[a]] * V->CQ[a * nw + j];
+                    G[k * nw + j] = V->G0[k * nw + j] + opa * bdt2 * t;
+                }
+            for (int k = 0; k < nw; ++k) O->F[k] = V->Fin[k];
+            int it;
+            int ok = contact_newton(P, O->F, G, dstar, J, R, &it);
+            O->newton_total += it;
+            if (it > O->newton_max) O->newton_max = it;
+            if (!ok) { O->status = 1; O->fail_step = step; return 1; }
+        }
+        /* gamma = Cap^-1 (c_O + (1+alpha) Q_O^T F); the new compressions and the set they give */
+        for (int a = 0; a < m; ++a) {
+            double s = V->beta[a];
+            for (int k = 0; k < nw; ++k) s += opa * V->CQ[a * nw + k] * O->F[k];
+            V->gam[a] = s;
+        }
+        int same = 1;
+        for (int i = 0; i < nvd; ++i) {
+            double s = V->c[i];
+            for (int k = 0; k < nw; ++k) s += opa * O->F[k] * V->Q[k * nvd + i];
+            for (int a = 0; a < m; ++a) s += P->H[(size_t)i * nvd + V->olist[a]] * V->gam[a];
+            V->now[i] = V->cu[i] + bdt2 * s < P->vd_g[i];
+            if (V->now[i] != V->guess[i]) same = 0;
+        }
+        if (same) { settled = 1; break; }
+        for (int i = 0; i < nvd; ++i) V->guess[i] = V->now[i];
+    }
+    if (!settled) { O->unsettled += 1; set_it = P->max_set_it; }
+    if (set_it > O->set_it_max) O->set_it_max = set_it;
+    for (int j = 0; j < nvd; ++j) V->open[j] = V->guess[j];
+    /* the new acceleration (less the contact columns): x_base + sum_O ((1+alpha) drho + gamma) y */
+    for (int a = 0; a < m; ++a) {
+        const int j = V->olist[a];
+        const double c = opa * V->drho[a] + V->gam[a];
+        const double *y = P->Y + (size_t)j * P->Wy;
+        double *ap = r + P->y_lo[j];
+        for (int i = 0; i < P->Wy; ++i) ap[i] += c * y[i];
+    }
+    return 0;
+}
+
 int tt_passage(const Problem *P, Output *O)
 {
     const int n = P->n, nv = P->nv, nw = P->nw;
@@ -312,6 +566,30 @@ int tt_passage(const Problem *P, Output *O)
     _mm_setcsr(mxcsr | 0x8040);
 #endif
     O->status = 0; O->fail_step = -1; O->newton_total = 0; O->newton_max = 0;
+    O->set_it_max = 0; O->unsettled = 0;
+    const int nvd = P->nvd;
+    VoidWork V = {0};
+    double *vbuf = NULL;
+    int *ivbuf = NULL;
+    if (nvd > 0) {
+        const size_t nd = (size_t)nvd;
+        vbuf = malloc(sizeof(double) * (nd * 10 + nd * nw + nd * nd + nd * nw + (size_t)nw * nw + 3 * (size_t)nw));
+        ivbuf = malloc(sizeof(int) * nd * 4);
+        if (!vbuf || !ivbuf) { free(vbuf); free(ivbuf); return -3; }
+        double *p = vbuf;
+        V.R = p; p += nd; V.cu = p; p += nd; V.rstar = p; p += nd; V.cxb = p; p += nd;
+        V.drho = p; p += nd; V.c = p; p += nd; V.beta = p; p += nd; V.gam = p; p += nd;
+        p += 2 * nd;   /* spare */
+        V.Q = p; p += nd * nw; V.Cap = p; p += nd * nd; V.CQ = p; p += nd * nw;
+        V.G0 = p; p += (size_t)nw * nw; V.nut = p; p += nw; V.nxb = p; p += nw; V.Fin = p;
+        V.open = ivbuf; V.guess = ivbuf + nd; V.now = ivbuf + 2 * nd; V.olist = ivbuf + 3 * nd;
+        for (int j = 0; j < nvd; ++j) {   /* the set and the correction forces at the start */
+            const double cj = comp_of(P, j, O->u);
+            V.open[j] = cj < P->vd_g[j];
+            V.R[j] = V.open[j] ? P->kb * cj + P->cb * comp_of(P, j, O->v) : P->kb * P->vd_g[j];
+            O->open_steps[j] = 0;
+        }
+    }
 
     /* rail deflection under the wheels at step 0 */
     for (int k = 0; k < nw; ++k) {
@@ -339,7 +617,12 @@ int tt_passage(const Problem *P, Output *O)
         c_submul(P->cnnz, P->ci, P->cj, P->cv, zc, r);
         for (int k = 0; k < nw; ++k)
             for (int m = 0; m < 4; ++m) r[ed0[k * 4 + m]] -= al * sh0[k * 4 + m] * O->F[k];
-        split_solve(P, r, b1, b2);                   /* r = a* */
+        for (int j = 0; j < nvd; ++j) {   /* voided supports: -alpha R_n, and closed at n+1 */
+            const double f = -al * V.R[j] + opa * P->kb * P->vd_g[j];
+            r[P->vd_top[j]] += f;
+            if (P->vd_bot[j] >= 0) r[P->vd_bot[j]] -= f;
+        }
+        split_solve(P, r, b1, b2);                   /* r = a* (voids: x_base, all closed) */
         /* ---- vehicle predictor ---- */
         for (int i = 0; i < nv; ++i) {
             qt[i] = O->q[i] + dt * O->qd[i] + (0.5 - be) * dt * dt * O->qdd[i];
@@ -358,6 +641,10 @@ int tt_passage(const Problem *P, Output *O)
             qs[i] = s;                                /* q''* */
         }
         /* ---- contact ---- */
+        if (nvd > 0) {
+            if (void_contact(P, O, &V, step, r, ut, vt, qt, qs, ed1, sh1, eta1, g1, wdisp, dstar, G, J, R))
+                break;
+        } else {
         for (int k = 0; k < nw; ++k) {
             double w = 0.0;
             for (int m = 0; m < 4; ++m) {
@@ -412,6 +699,7 @@ int tt_passage(const Problem *P, Output *O)
             if (it > O->newton_max) O->newton_max = it;
             if (!ok) { O->status = 1; O->fail_step = step; break; }
         }
+        }
         /* ---- corrections with the contact forces at n+1 ---- */
         for (int k = 0; k < nw; ++k) {
             double fk = opa * O->F[k];
@@ -436,6 +724,11 @@ int tt_passage(const Problem *P, Output *O)
                 zc[i] = opa * vn - al * vi;
             }
         }
+        for (int j = 0; j < nvd; ++j) {   /* voided supports: the forces at n+1 */
+            const double cj = comp_of(P, j, O->u);
+            V.R[j] = V.open[j] ? P->kb * cj + P->cb * comp_of(P, j, O->v) : P->kb * P->vd_g[j];
+            O->open_steps[j] += V.open[j];
+        }
         for (int k = 0; k < nw; ++k) {
             double w = 0.0;
             for (int m = 0; m < 4; ++m) w += sh1[k * 4 + m] * O->u[ed1[k * 4 + m]];
@@ -453,6 +746,7 @@ int tt_passage(const Problem *P, Output *O)
         record(P, O, step, wdisp);
     }
     free(ut); free(vt); free(zbuf); free(rbuf); free(zcbuf); free(b1); free(b2); free(qt); free(qdt); free(rv); free(qs);
+    free(vbuf); free(ivbuf);
 #ifdef TT_HAVE_MXCSR
     _mm_setcsr(mxcsr);
 #endif

@@ -33,7 +33,9 @@ on level rail.
 
 The loop exists twice, line for line: :mod:`.numpy_loop` (numpy/scipy, exact solves, the
 reference) and the C kernel ``_kernel.c`` bridged by :mod:`.kernel`; ``tests/core/test_passage.py``
-holds them together.
+holds them together. Over voided sleepers (unilateral ballast supports) the same
+holds for :mod:`.voids` (the numpy reference) and the kernel's voids path
+(``tests/core/test_kernel_voids.py``).
 
 Modules: :mod:`.config` (what a passage is given), :mod:`.result` (what it returns),
 :mod:`.run` (the two entry points), :mod:`.problem` (the prepared problem and the run-in),

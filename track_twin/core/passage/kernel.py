@@ -42,6 +42,9 @@ class _CProblem(ctypes.Structure):
         ("ns", ctypes.c_int), ("sl_dof", _ip), ("bl_dof", _ip), ("seat_dof", _ip),
         ("kp", ctypes.c_double), ("cp", ctypes.c_double),
         ("nn", ctypes.c_int), ("node_dof", _ip), ("nmon", ctypes.c_int), ("mon_dof", _ip),
+        ("nvd", ctypes.c_int), ("vd_top", _ip), ("vd_bot", _ip), ("vd_g", _dp),
+        ("kb", ctypes.c_double), ("cb", ctypes.c_double), ("Wy", ctypes.c_int), ("y_lo", _ip),
+        ("Y", _dp), ("H", _dp), ("max_set_it", ctypes.c_int),
     ]
 
 
@@ -52,7 +55,9 @@ class _COutput(ctypes.Structure):
             "u", "v", "a", "q", "qd", "qdd", "F", "F_hist", "w_hist", "q_hist", "mon_hist",
             "d_max", "d_min", "bc_max", "rs_max", "rs_min", "w_max", "w_min",
         )
-    ] + [(name, ctypes.c_int) for name in ("status", "fail_step", "newton_total", "newton_max")]
+    ] + [(name, ctypes.c_int) for name in ("status", "fail_step", "newton_total", "newton_max")] + [
+        ("open_steps", _ip), ("set_it_max", ctypes.c_int), ("unsettled", ctypes.c_int),
+    ]
 
 
 #: Set to 1 to run without the compiled kernel (the numpy loop), also when it is built.
@@ -161,8 +166,47 @@ def _split_layout(A: sp.spmatrix, bw: int) -> dict:
     return out
 
 
-def run(P: Problem) -> dict:
-    """Run the stepping loop on ``P`` in the C kernel; the same dict as :func:`.numpy_loop.run_numpy`."""
+def void_columns(P: Problem, factors, vj: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, np.ndarray]:
+    r"""The columns :math:`y_j = A_t^{-1} b_j` of the voided supports ``vj`` and their couplings.
+
+    :math:`b_j = e_{s,j} - e_{b,j}` (:math:`e_{s,j}` on rigid subgrade) is the ballast spring's
+    compression, as in :mod:`.voids`.  The columns are exact banded solves with the cached
+    factor, stored over the window of the contact columns (:func:`.factors.inverse_columns`:
+    rows beyond it below 1e-16 of the peak) widened to cover both DOFs of the spring.
+
+    Returns
+    -------
+    y_lo : (nv,) int32, first stored row of each column
+    Y : (nv, Wy) the columns over their windows
+    Wy : int, window length
+    H : (nv, nv) :math:`H_{ij} = b_i \cdot y_j` (exact, from the full columns)
+    """
+    track, n = P.track, P.n
+    top = track.sleeper_dof[vj]
+    bot = track.ballast_dof[vj]
+    B = np.zeros((n, vj.size))
+    B[top, np.arange(vj.size)] = 1.0
+    has = bot >= 0
+    B[bot[has], np.flatnonzero(has)] = -1.0
+    Yfull = cho_solve_banded((factors.U_ab, False), B)
+    H = B.T @ Yfull
+    H = 0.5 * (H + H.T)  # symmetric by construction; remove the solves' round-off asymmetry
+    lo_s = P.win_lo[top].astype(np.int64)
+    lo_b = np.where(has, P.win_lo[np.maximum(bot, 0)], lo_s).astype(np.int64)
+    lo = np.minimum(lo_s, lo_b)
+    Wy = int(min(P.W + np.max(np.abs(lo_s - lo_b)), n))
+    lo = np.minimum(lo, n - Wy)
+    Y = np.stack([Yfull[lo[j] : lo[j] + Wy, j] for j in range(vj.size)])
+    return lo.astype(np.int32), Y, Wy, H
+
+
+def run(P: Problem, void_m: np.ndarray | None = None) -> dict:
+    """Run the stepping loop on ``P`` in the C kernel; the same dict as :func:`.numpy_loop.run_numpy`.
+
+    With ``void_m`` (n_sleepers,) having values > 0 the supports over those voids are
+    unilateral, as in :func:`.voids.run_numpy_voids` (and the same extra fields are returned);
+    without (or all zeros) the loop is the void-free one, operation for operation.
+    """
     track = P.track
     factors = P.shared if P.shared is not None else step_factors(track, P.dt, P.alpha)
     if P.cols is None:
@@ -205,6 +249,19 @@ def run(P: Problem) -> dict:
         nn=track.node_x_m.size if P.envelopes else 0, node_dof=iptr(track.rail_w), nmon=P.mon_dof.size,
         mon_dof=iptr(P.mon_dof),
     )
+    g_all = None if void_m is None else np.asarray(void_m, dtype=float)
+    vj = np.zeros(0, dtype=np.int64) if g_all is None else np.flatnonzero(g_all > 0)
+    if vj.size:
+        from .voids import _MAX_SET_ITERATIONS
+
+        y_lo, Y, Wy, H = void_columns(P, factors, vj)
+        prob.nvd = vj.size
+        prob.vd_top, prob.vd_bot = iptr(track.sleeper_dof[vj]), iptr(track.ballast_dof[vj])
+        prob.vd_g = dptr(g_all[vj])
+        prob.kb, prob.cb = cfg.ballast_stiffness_n_per_m, cfg.ballast_damping_ns_per_m
+        prob.Wy, prob.y_lo, prob.Y, prob.H = Wy, iptr(y_lo), dptr(Y), dptr(H)
+        prob.max_set_it = _MAX_SET_ITERATIONS
+    open_steps = np.zeros(max(vj.size, 1), dtype=np.int32)
     out = alloc_out(P)
     state = {
         "u": P.u0.copy(), "v": P.v0.copy(), "a": P.a0.copy(),
@@ -212,7 +269,8 @@ def run(P: Problem) -> dict:
         "qd": P.qd0.copy() if P.nv else np.zeros(1),
         "qdd": P.qdd0.copy() if P.nv else np.zeros(1), "F": P.F0.copy(),
     }
-    res = _COutput(**{k: dptr(x) for k, x in {**state, **out}.items()})
+    res = _COutput(**{k: dptr(x) for k, x in {**state, **out}.items()},
+                   open_steps=open_steps.ctypes.data_as(_ip))
     # dptr copied nothing for contiguous float64 arrays, so `state`/`out` see the results
     rc = _KERNEL.tt_passage(ctypes.byref(prob), ctypes.byref(res))
     if rc < -1:
@@ -221,6 +279,11 @@ def run(P: Problem) -> dict:
                newton_max=res.newton_max)
     if not P.nv:
         state["q"] = state["qd"] = state["qdd"] = np.zeros(0)
+    if vj.size:
+        steps = np.zeros(g_all.size, dtype=np.int64)
+        steps[vj] = open_steps
+        out.update(support_open_steps=steps, support_set_iterations_max=res.set_it_max,
+                   support_set_unsettled=res.unsettled)
     out["state"] = state
     return out
 

@@ -72,8 +72,10 @@ def run_passage(
         Stepping loop to use ("auto": the compiled kernel when available).
     void_m : array_like (n_sleepers,), optional
         Void under each sleeper at rest (m, >= 0; :func:`track_twin.core.carry_over.void_rest_state`).
-        With any void > 0 the passage runs in :func:`.voids.run_numpy_voids` (numpy only:
-        ``backend`` "auto" or "numpy"); without, exactly as when it is not given.
+        With any void > 0 the supports over the voids open and close: in the C kernel
+        (``backend`` "auto" or "c", reported as "c-voids") or in its numpy reference
+        :func:`.voids.run_numpy_voids` ("numpy", or "auto" without the kernel; reported as
+        "numpy-voids"); without, exactly as when it is not given.
     """
     t_start = time.perf_counter()
     passage = passage or PassageConfig()
@@ -149,15 +151,13 @@ def _execute(P: Problem, name, static_loads, speed, t, wheel_x, backend, t_start
             )
         if not np.any(voids > 0):
             voids = None  # a void-free track runs exactly as without voids
-        elif backend == "c":
-            raise ConfigError("voided sleepers run in the numpy loop only (backend auto or numpy)")
-    use_c = voids is None and (backend == "c" or (backend == "auto" and kernel.available()))
+    use_c = backend == "c" or (backend == "auto" and kernel.available())
     if use_c and not kernel.available():
         raise ConfigError(
             "the compiled passage kernel is not built or is switched off (TRACK_TWIN_NO_KERNEL=1)"
         )
     if voids is not None:
-        out = run_numpy_voids(P, voids)
+        out = kernel.run(P, voids) if use_c else run_numpy_voids(P, voids)
     else:
         out = kernel.run(P) if use_c else run_numpy(P)
     wall = time.perf_counter() - t_start
@@ -166,6 +166,9 @@ def _execute(P: Problem, name, static_loads, speed, t, wheel_x, backend, t_start
     sl = slice(0, steps_done + 1)
     if out["status"] == 0:
         msg = "ok"
+    elif out["status"] == 2:
+        msg = (f"the step matrix with the open supports is not positive definite at step "
+               f"{out['fail_step']} (t = {out['fail_step'] * P.dt:.5f} s)")
     else:
         msg = (
             f"contact Newton did not converge at step {out['fail_step']} "
@@ -185,7 +188,7 @@ def _execute(P: Problem, name, static_loads, speed, t, wheel_x, backend, t_start
         np.searchsorted(track.sleeper_dof, P.mon_dof),
         monitor_deflection_m=out["mon_hist"][sl], success=out["status"] == 0, message=msg,
         steps=steps_done, newton_iterations_mean=out["newton_total"] / nsteps_newton if P.nv else 0.0,
-        newton_iterations_max=out["newton_max"], backend="c" if use_c else ("numpy-voids" if voids is not None else "numpy"),
+        newton_iterations_max=out["newton_max"], backend=("c" if use_c else "numpy") + ("-voids" if voids is not None else ""),
         wall_time_s=wall, final_state=out["state"],
         void_m=voids, support_open_steps=out.get("support_open_steps"),
         support_compression_max_m=None if voids is None else

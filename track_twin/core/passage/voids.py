@@ -1,4 +1,4 @@
-r"""The stepping loop with voided sleepers: ballast supports that open and close (numpy only).
+r"""The stepping loop with voided sleepers: ballast supports that open and close (numpy reference).
 
 This is :func:`.numpy_loop.run_numpy` with unilateral ballast springs at the sleepers that hang
 over a void :math:`g_j > 0` at rest (:func:`track_twin.core.carry_over.void_rest_state`); the
@@ -25,8 +25,10 @@ step, solve the step (predictor, contact Newton, correction) with it, take the s
 state gives (:math:`c_j < g_j`), repeat until it repeats (at most ``_MAX_SET_ITERATIONS``; a
 set that alternates is counted in ``support_set_unsettled`` and the last one kept).
 
-This loop is the reference of the ``voids`` carry-over and is not in the C kernel; it runs
-about 20 times slower than the kernel (``track-twin bench``), only for passages over voids.
+This loop is the reference the C kernel's voids path is held to (``tests/core/test_kernel_voids.py``,
+1e-12): the kernel keeps the void-free factor and applies the open set by the Woodbury
+identity instead of refactoring (see ``_kernel.c``); this loop runs when the kernel is not
+built or ``backend="numpy"`` is asked for.
 """
 
 from __future__ import annotations
