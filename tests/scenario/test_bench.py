@@ -22,9 +22,13 @@ def test_bench_quick_prints_every_case(capsys):
     assert out["train"]["wheels"] == 32
     assert out["prediction"]["iterations"] == 2 and out["prediction"]["load_cycles"] == 1e5
     v = out["voids"]
-    # a void-free track takes today's path (timed, not asserted); one void takes the numpy loop
-    assert v["ratio_void_free"] > 0 and v["one_void_backend"] == "numpy-voids"
-    assert v["max_void_m"] > 5e-4
+    # a void-free track takes today's path (timed, not asserted); one void runs in the kernel
+    # when it is built, and computes the numpy reference's passage
+    assert v["ratio_void_free"] > 0 and v["max_void_m"] > 5e-4
+    assert v["one_void_backend"] == ("c-voids" if out["kernel_built"] else "numpy-voids")
+    assert 0 < v["one_void_open_steps"] < v["steps"]
+    if out["kernel_built"]:
+        assert v["max_force_rel_diff"] < 1e-12
 
 
 def test_survey_import_register_case_recovers_the_offset():

@@ -57,7 +57,7 @@ def test_voids_halving_delta_n_and_hanging_sleepers_appear():
     # the uneven settlement leaves sleepers hanging: the voids were used by the passages
     assert sa._voids, "no rest state with a void: the test would not exercise the voids loop"
     last = sa.respond(0, a.records[-1].level_m)
-    assert last.backend == "numpy-voids" and np.any(last.void_m > 0)
+    assert last.backend.endswith("-voids") and np.any(last.void_m > 0)
     # the law's d is the compression beyond the void, less than the sleeper's travel there
     travel = last.final_state["sleeper_travel_max_m"]
     hang = last.void_m > 0

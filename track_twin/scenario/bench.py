@@ -11,8 +11,9 @@ noisy machine even when the absolute times drift:
   lengthened so the whole train is on it from start to end);
 * ``voids`` — the coupled case run through the ``voids`` carry-over's entry point: over a
   void-free track (it must run as fast as the plain passage: ``ratio_void_free``, same run)
-  and with one sleeper mid-span (45 m) hanging over a 1 mm void (the numpy loop with opening
-  supports, against the kernel's plain passage: ``ratio_one_void``);
+  and with one sleeper mid-span (45 m) settled 1 mm, hanging over a 0.9 mm void: the kernel
+  with opening supports against the plain passage (``ratio_one_void``) and against the numpy
+  reference loop (``speedup_c_over_numpy_voids``);
 * ``prediction`` — the paper's full prediction (1/4 bogie, 360 km/h, 20 increments of 50 000);
 * ``prediction_sweep`` — 9 speeds (200–360 km/h) × 3 irregularity realisations of that
   prediction, in as many processes as there are cores (at most 2);
@@ -79,32 +80,51 @@ def _passage_case(build: Callable[[], Any], backend: str, repeat: int) -> dict[s
 
 
 def _voids_case(build: Callable[[], Any], repeat: int) -> dict[str, Any]:
-    """The passage with and without the ``void_m`` argument (all zeros), alternated so that
-    machine drift hits both alike, warm (factors and run-in cached); and one hanging sleeper."""
+    """The ``voids`` carry-over's passages, warm (factors and run-in cached), alternated so that
+    machine drift hits all alike: the plain passage and the same through the voids entry point
+    with all voids zero (today's code path: ``ratio_void_free`` ~ 1); one sleeper mid-span
+    hanging over a void, in the kernel (``c-voids``) against the plain passage
+    (``ratio_one_void``: the cost of the voids) and against the numpy reference loop
+    (``speedup_c_over_numpy_voids``, measured once per repeat: it is the slow one)."""
     from ..core.carry_over import void_rest_state
 
     scenario = build()
     scenario.run()  # warm the caches
     ns = scenario.track.sleeper_x_m.size
     zeros = np.zeros(ns)
-    plain, void_free = [], []
-    for _ in range(repeat):
-        plain.append(scenario.run().wall_time_s)
-        void_free.append(scenario.run(void_m=zeros).wall_time_s)
     tau = zeros.copy()
     mid = 0.5 * (scenario.passage.start_x_m + scenario.passage.end_x_m)  # 45 m in the full case
     tau[int(np.argmin(np.abs(scenario.track.sleeper_x_m - mid)))] = 1.0e-3
     void = void_rest_state(scenario.track, tau).void_m
-    one = scenario.run(void_m=void)
-    return {
+    c = kernel_available()
+    plain, void_free, one_c, one_np = [], [], [], []
+    for _ in range(repeat):
+        plain.append(scenario.run().wall_time_s)
+        void_free.append(scenario.run(void_m=zeros).wall_time_s)
+        if c:
+            rc = scenario.run(void_m=void, backend="c")
+            one_c.append(rc.wall_time_s)
+    n_np = max(1, min(repeat, 3))
+    for _ in range(n_np):
+        rn = scenario.run(void_m=void, backend="numpy")
+        one_np.append(rn.wall_time_s)
+    one = rc if c else rn
+    out = {
         "plain_wall_time_s": min(plain),
         "void_free_wall_time_s": min(void_free),
         "ratio_void_free": min(void_free) / min(plain),
         "one_void_backend": one.backend,
-        "one_void_wall_time_s": one.wall_time_s,
-        "ratio_one_void": one.wall_time_s / min(plain),
+        "one_void_wall_time_s": one.wall_time_s if not c else min(one_c),
+        "one_void_numpy_wall_time_s": min(one_np),
+        "ratio_one_void": (min(one_c) if c else min(one_np)) / min(plain),
+        "one_void_open_steps": int(np.max(one.support_open_steps)),
+        "steps": one.steps,
         "max_void_m": float(np.max(void)),
     }
+    if c:
+        out["speedup_c_over_numpy_voids"] = min(one_np) / min(one_c)
+        out["max_force_rel_diff"] = abs(float(np.max(rc.contact_force_n)) / float(np.max(rn.contact_force_n)) - 1)
+    return out
 
 
 def run_benchmarks(quick: bool = False, repeat: int = 7) -> dict[str, Any]:
