@@ -57,7 +57,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
@@ -80,6 +80,7 @@ __all__ = [
     "PSD_NAMES",
     "GeneratedProfile",
     "IrregularityConfig",
+    "SCENARIO_SCALE_TO",
     "PsdCheck",
     "PsdEstimate",
     "PsdModel",
@@ -88,6 +89,7 @@ __all__ = [
     "check_psd",
     "generate",
     "generate_profile",
+    "line_speed_kmh",
     "profile_metric",
     "psd_model",
     "psd_table",
@@ -700,6 +702,70 @@ class IrregularityConfig(Config):
             raise ConfigError("`irregularity.line_speed_kmh` must be set when `scale_to` is")
         if self.psd == "table" and self.psd_table_file is None:
             raise ConfigError("`irregularity.psd_table_file` must be set when `psd` is table")
+
+
+    @classmethod
+    def for_scenario(cls, mapping: Mapping[str, Any] | None, *, length_m: float,
+                     line_speed_kmh: float) -> "IrregularityConfig":
+        """The generated profile of a scenario: its ``irregularity`` section over the defaults
+        a scenario adds to the class's.
+
+        A scenario's profile spans its track (``length`` = ``length_m`` unless the section
+        sets it), is judged at its line speed (``line_speed_kmh``, km/h, as resolved by
+        :func:`line_speed_kmh`) and, unless the section sets ``scale_to`` or
+        ``scale_value``, is scaled to :data:`SCENARIO_SCALE_TO` (the paper's case: the
+        intervention limit).  Every reader of a scenario (the CLI verbs, the nodes, the
+        report) gets its profile through here, so they all apply the same defaults.
+
+        Parameters
+        ----------
+        mapping : mapping, optional
+            The config's ``irregularity`` section.
+        length_m : float
+            Length of the track model (m).
+        line_speed_kmh : float
+            The scenario's line speed (km/h).
+        """
+        if mapping is not None and not isinstance(mapping, Mapping):
+            raise ConfigError(f"`{cls.SECTION}` must be a mapping, got {type(mapping).__name__}")
+        given = dict(mapping or {})
+        values: dict[str, Any] = {"length": length_m}
+        if "scale_to" not in given and given.get("scale_value") is None:
+            values["scale_to"] = SCENARIO_SCALE_TO
+        values.update(given)
+        values["line_speed_kmh"] = line_speed_kmh
+        return cls.from_mapping(values)
+
+
+#: What a scenario's generated profile is scaled to when its ``irregularity`` section says
+#: neither ``scale_to`` nor ``scale_value``: the EN 13848-5 intervention limit (the paper's case).
+SCENARIO_SCALE_TO = "il"
+
+
+def line_speed_kmh(mapping: Mapping[str, Any] | None, traffic_speed_kmh: float,
+                   override_kmh: float | None = None) -> float:
+    """The line speed of a scenario (km/h): what selects its EN 13848-5 limit row, both for
+    scaling a generated profile and for judging every geometry of a prediction.
+
+    ``override_kmh`` when given, else the ``irregularity`` section's ``line_speed_kmh``, else
+    ``traffic_speed_kmh`` (the scenario's vehicle speed).  This is the one place the line speed
+    is resolved; the scenario keeps the result (``Scenario.line_speed_kmh``) for its readers.
+
+    Raises
+    ------
+    ConfigError
+        A line speed that is not a finite number > 0 km/h.
+    """
+    given = None if mapping is None or not isinstance(mapping, Mapping) else mapping.get("line_speed_kmh")
+    for value, what in ((override_kmh, "the line speed"),
+                        (given, "`irregularity.line_speed_kmh`"),
+                        (traffic_speed_kmh, "the traffic speed")):
+        if value is None:
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
+            raise ConfigError(f"{what} must be a number > 0 km/h, got {value!r}")
+        return float(value)
+    raise ConfigError("the line speed is not set")  # pragma: no cover - traffic speed always is
 
 
 @dataclass(frozen=True, eq=False)

@@ -22,15 +22,11 @@ from .config import section
 from ..core.en13848 import QualityConfig
 from ..core.errors import ConfigError
 from ..core.integrator import IntegrationConfig
-from ..core.irregularity import IrregularityConfig, generate
+from ..core.irregularity import IrregularityConfig, generate, line_speed_kmh as resolve_line_speed_kmh
 from ..core.passage import PassageConfig, PassageResult, run_passage
 from ..core.profile import Profile
 from ..core.track import Track, TrackConfig
 from .presets import load_vehicle
-
-#: The paper's irregularity: German low PSD, 3–25 m, scaled to the intervention limit.
-PAPER_IRREGULARITY = {"psd": "german_low", "scale_to": "il"}
-
 
 @dataclass
 class Scenario:
@@ -46,6 +42,11 @@ class Scenario:
     profile_source: str
     notes: list[str] = field(default_factory=list)
     section: Any = None  # track_twin.field.section.MeasuredSection of a measured profile
+    #: speed selecting the EN 13848-5 limit row (km/h): of the profile's scaling and of every
+    #: quality judgement (:func:`track_twin.core.irregularity.line_speed_kmh`)
+    line_speed_kmh: float | None = None
+    #: the generated profile's settings, defaults applied (None for a measured or no profile)
+    irregularity: IrregularityConfig | None = None
 
     @property
     def speed_kmh(self) -> float:
@@ -97,6 +98,7 @@ def build_scenario(
     from_km: float | None = None,
     to_km: float | None = None,
     band_m=None,
+    line_speed_kmh: float | None = None,
 ) -> Scenario:
     """Build a scenario from a loaded config, command-line overrides winning.
 
@@ -123,12 +125,15 @@ def build_scenario(
         none is: a passage over guessed rail is refused unless asked for.
     smooth : bool
         No irregularity at all (ignore the ``irregularity`` section).
+    line_speed_kmh : float, optional
+        Line speed selecting the EN 13848-5 limits (km/h); the config's
+        ``irregularity.line_speed_kmh`` otherwise, else the vehicle speed.
     """
     config = config or {}
     track_cfg = section(config, "track", elements_per_bay=elements_per_bay)
     speed = None if speed_kmh is None else speed_kmh / 3.6
     if speed is not None and not speed > 0:
-        raise ConfigError(f"`--speed-kmh` must be > 0 km/h, got {speed_kmh:g}")
+        raise ConfigError(f"the speed must be > 0 km/h, got {speed_kmh:g}")
     passage = section(config, "passage", speed_m_s=speed)
     integration = section(config, "integration", dt_s=dt_s)
     quality = section(config, "quality")
@@ -138,7 +143,8 @@ def build_scenario(
     meas = section(config, "measured", file=irregularity_csv, rail=rail, from_km=from_km, to_km=to_km,
                    band_m=None if band_m is None else tuple(band_m))
     if meas.file is None and (meas.from_km is not None or meas.band_m):
-        raise ConfigError("--from-km/--to-km and --band-m apply to a measured profile (--irregularity FILE)")
+        raise ConfigError("a chainage window (from_km/to_km) and a band (band_m) apply to a measured profile only "
+                          "(a survey or profile file)")
     if meas.file is not None:  # a measured profile (command line or config) wins over `smooth`
         from ..field.section import measured_section
 
@@ -160,12 +166,11 @@ def build_scenario(
                              f"now x = {', '.join(f'{x:g}' for x in passage.monitor_x_m)} m")
         notes[:0] = measured.notes
     track = Track(track_cfg)
+    line_speed = resolve_line_speed_kmh(config.get("irregularity"), passage.speed_m_s * 3.6, line_speed_kmh)
+    irr = None
     if measured is None and not smooth:
-        irr_map = dict(PAPER_IRREGULARITY)
-        irr_map["length"] = track_cfg.length_m
-        irr_map["line_speed_kmh"] = passage.speed_m_s * 3.6
-        irr_map.update(config.get("irregularity") or {})
-        irr = IrregularityConfig.from_mapping(irr_map)
+        irr = IrregularityConfig.for_scenario(config.get("irregularity"), length_m=track_cfg.length_m,
+                                              line_speed_kmh=line_speed)
         gen = generate(irr, quality)
         profile = gen.profile
         source = f"{irr.psd} PSD, seed {irr.seed}, {irr.band[0]:g}-{irr.band[1]:g} m"
@@ -178,7 +183,7 @@ def build_scenario(
     return Scenario(
         track=track, vehicle=model, hertz_coefficient=CH, passage=passage,
         integration=integration, quality=quality, profile=profile, profile_source=source,
-        notes=notes, section=measured,
+        notes=notes, section=measured, line_speed_kmh=line_speed, irregularity=irr,
     )
 
 

@@ -173,11 +173,9 @@ def build_prediction(
                 passage=base.passage.replace(speed_m_s=comp.speed_kmh / 3.6),
             )
         )
-    irr = config.get("irregularity") or {}
-    line_speed = float(irr.get("line_speed_kmh") or first.speed_kmh)
     return PredictionSetup(
         scenarios=scenarios, config=pred, law_config=law_cfg, law=law_cfg.build(),
-        line_speed_kmh=line_speed,
+        line_speed_kmh=base.line_speed_kmh,
     )
 
 

@@ -71,9 +71,6 @@ def scenario_sweep(
         raise ConfigError("`--speeds-kmh` needs at least one speed")
     irr = dict(config.get("irregularity") or {})
     first = int(irr.get("seed", 0) or 0)
-    if line_speed_kmh is not None:
-        irr["line_speed_kmh"] = float(line_speed_kmh)
-    irr.setdefault("line_speed_kmh", max(speeds))
     seeds = [first + j for j in range(int(realisations))]
     scenarios: dict[int, Any] = {}
 
@@ -82,7 +79,7 @@ def scenario_sweep(
             cfg = dict(config, irregularity=dict(irr, seed=seed))
             scenarios[seed] = build_scenario(
                 cfg, vehicle=vehicle, preset=preset, speed_kmh=max(speeds), dt_s=dt_s,
-                elements_per_bay=elements_per_bay,
+                elements_per_bay=elements_per_bay, line_speed_kmh=line_speed_kmh,
             )
         return scenarios[seed]
 
@@ -96,7 +93,7 @@ def scenario_sweep(
     desc = base.describe()
     desc.pop("speed_kmh", None)
     desc["irregularity"] = desc["irregularity"].replace(f"seed {seeds[0]}", f"seeds {seeds[0]}..{seeds[-1]}")
-    desc["irregularity_line_speed_kmh"] = irr["line_speed_kmh"]
+    desc["irregularity_line_speed_kmh"] = base.line_speed_kmh
     return result, desc
 
 
