@@ -14,7 +14,7 @@ settlement_accumulator:
     y_max: .nan                # [m] stop at this settlement; NaN = prediction.y_max
     delta_cycles: .nan         # [cycles] ΔN per iteration; NaN = prediction.delta_cycles
     publish_clock: false       # publish /clock = service time (N / traffic rate since N = 0), for use_sim_time
-    traffic_rate: .nan         # [axles/day] rate of that clock; NaN = prediction.traffic_rate
+    traffic_rate: .nan         # [axles/day] read-only: NaN = prediction.traffic_rate (the graph's one rate); another value is refused
     diagnostics_period_s: 1.0  # [s] heartbeat on diagnostics; 0 = none
 train_passage:
   ros__parameters:
@@ -34,8 +34,8 @@ irregularity_monitor:
   ros__parameters:
     config_file: ""
     line_speed_kmh: .nan       # [km/h] NaN = irregularity.line_speed_kmh, else the traffic speed
-    traffic_rate: .nan         # [axles/day] for dates; NaN = prediction.traffic_rate
-    start_date: ""             # date of N = 0 (YYYY-MM-DD); "" = prediction.start_date, else today
+    traffic_rate: .nan         # [axles/day] read-only: NaN = prediction.traffic_rate; another value is refused
+    start_date: ""             # read-only: "" = prediction.start_date (none: no dates); another value is refused
     trend_window: 2            # geometries in the least-squares D1 trend
     diagnostics_period_s: 1.0  # [s] heartbeat on diagnostics; 0 = none
 recorder:

@@ -209,9 +209,16 @@ def test_sim_time_needs_a_traffic_rate(ros_procs, tmp_path):
     assert p.wait(timeout=30) == 1
     lines = [line for line in "\n".join(ros_procs.output(p)).splitlines() if line.strip()]
     assert len(lines) == 1 and "`publish_clock` needs a traffic rate" in lines[0], lines
-    # a clock that would overflow builtin_interfaces/Time before n_max is refused at the start
+    # the rate is the config's: a node parameter cannot supply one the config lacks
     p = ros_procs.start("-m", "track_twin.nodes.settlement_accumulator", "--ros-args", "-p", f"config_file:={cfg}",
-                        "-p", "publish_clock:=true", "-p", "traffic_rate:=1.0", name="slow_clock_node")
+                        "-p", "publish_clock:=true", "-p", "traffic_rate:=50000.0", name="param_rate_node")
+    assert p.wait(timeout=30) == 1
+    lines = [line for line in "\n".join(ros_procs.output(p)).splitlines() if line.strip()]
+    assert len(lines) == 1 and "`traffic_rate` = 50000.0 contradicts the config's `prediction.traffic_rate`" in lines[0], lines
+    # a clock that would overflow builtin_interfaces/Time before n_max is refused at the start
+    slow = _write_config(tmp_path / "slow.yaml", {"prediction": {"n_max": 1.5e5, "traffic_rate": 1.0}})
+    p = ros_procs.start("-m", "track_twin.nodes.settlement_accumulator", "--ros-args", "-p", f"config_file:={slow}",
+                        "-p", "publish_clock:=true", name="slow_clock_node")
     assert p.wait(timeout=30) == 1
     lines = [line for line in "\n".join(ros_procs.output(p)).splitlines() if line.strip()]
     assert len(lines) == 1 and "is beyond the 68 years builtin_interfaces/Time holds" in lines[0], lines

@@ -186,8 +186,11 @@ def test_parameter_changes_apply_to_the_next_message(ros_context, short):
         assert after.intervention_limit_m != before.intervention_limit_m
         (r,) = mon.set_parameters([Parameter("trend_window", value=1)])
         assert not r.successful and "out of range" in r.reason  # the descriptor's range, checked by rclpy
-        (r,) = mon.set_parameters([Parameter("start_date", value="13/12/2026")])
-        assert not r.successful and "`start_date` must be an ISO date YYYY-MM-DD" in r.reason
+        # the traffic rate and the start date are the graph's (the config's): read-only
+        (r,) = mon.set_parameters([Parameter("start_date", value="2031-01-01")])
+        assert not r.successful and "read-only" in r.reason
+        (r,) = mon.set_parameters([Parameter("traffic_rate", value=1.0)])
+        assert not r.successful and "read-only" in r.reason
         mon._on_geometry(geo)
         assert out[-1].line_speed_m_s == after.line_speed_m_s  # the refused values changed nothing
         (r,) = mon.set_parameters([Parameter("config_file", value="other.yaml")])
@@ -197,3 +200,34 @@ def test_parameter_changes_apply_to_the_next_message(ros_context, short):
     finally:
         mon.destroy_node()
         acc.destroy_node()
+
+
+@pytest.mark.ros
+def test_traffic_rate_and_start_date_are_the_configs(ros_context):
+    """One traffic rate and one start date for the whole graph: a node parameter may repeat the
+    config's value, and a different one is refused at the start, naming both."""
+    from rclpy.parameter import Parameter
+
+    from track_twin.core.errors import ConfigError
+    from track_twin.nodes.irregularity_monitor import IrregularityMonitorNode
+    from track_twin.nodes.settlement_accumulator import SettlementAccumulatorNode
+    from track_twin.scenario.prediction import build_prediction
+
+    setup = build_prediction({"prediction": {"n_max": 1.0e5, "traffic_rate": 50000.0, "start_date": "2030-01-01"}})
+    same = [Parameter("traffic_rate", value=50000.0), Parameter("start_date", value="2030-01-01")]
+    mon = IrregularityMonitorNode(setup, context=ros_context, parameter_overrides=same)
+    acc = SettlementAccumulatorNode(setup, context=ros_context, parameter_overrides=[
+        Parameter("autostart", value=False), same[0]])
+    try:
+        assert mon._date(50000.0) == "2030-01-02" and acc.service_time(50000.0).sec == 86400
+    finally:
+        mon.destroy_node()
+        acc.destroy_node()
+    for cls, override, key in (
+        (IrregularityMonitorNode, Parameter("traffic_rate", value=60000.0), "prediction.traffic_rate"),
+        (IrregularityMonitorNode, Parameter("start_date", value="2031-01-01"), "prediction.start_date"),
+        (SettlementAccumulatorNode, Parameter("traffic_rate", value=60000.0), "prediction.traffic_rate"),
+    ):
+        with pytest.raises(ConfigError, match=f"contradicts the config's `{key}`"):
+            cls(setup, context=ros_context, parameter_overrides=[override, Parameter("autostart", value=False)]
+                if cls is SettlementAccumulatorNode else [override])

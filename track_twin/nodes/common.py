@@ -26,7 +26,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from ..core.errors import InputError, TrackTwinError
+from ..core.errors import ConfigError, InputError, TrackTwinError
 from ..ros_env import node_defaults
 from .topics import qos_profile, spec
 
@@ -115,6 +115,26 @@ def load_setup(config_file: str):
     from ..scenario.prediction import build_prediction
 
     return build_prediction(load_config(config_file or None))
+
+
+def graph_setting(name: str, parameter: Any, config_value: Any, key: str) -> Any:
+    """The value of a setting the whole graph shares, read from the scenario config.
+
+    A node parameter of the same name (``parameter``, None when not set) may only repeat the
+    config's value ``config_value`` (of config key ``key``): it is kept for params files that
+    spell the value out, but one graph runs one traffic and one calendar, so a parameter that
+    differs from the config is refused rather than letting two nodes disagree.
+
+    Raises
+    ------
+    ConfigError
+        ``parameter`` is set and differs from ``config_value``.
+    """
+    if parameter is None or parameter == config_value:
+        return config_value
+    shown = "not set" if config_value is None else repr(config_value)
+    raise ConfigError(f"parameter `{name}` = {parameter!r} contradicts the config's `{key}` ({shown}): every node "
+                      f"of the graph reads it from the config; set it there and leave the parameter unset")
 
 
 def publisher_qos(name: str, overrides: Mapping[str, Any] | None = None):

@@ -12,12 +12,13 @@ the start date: the same config gives the same bag on any day).  Publishes ``tra
 (latched) and ``/diagnostics``: one status per segment (OK / WARN at AL / ERROR at IL or IAL)
 and ``irregularity_monitor: quality``.
 
-Run: ``irregularity_monitor --ros-args -p config_file:=config/paper.yaml -p traffic_rate:=60000``
+Run: ``irregularity_monitor --ros-args -p config_file:=config/paper.yaml`` (the traffic rate and the
+start date are the config's ``prediction.traffic_rate`` and ``prediction.start_date``, shared by
+the whole graph).
 """
 
 from __future__ import annotations
 
-import datetime as dt
 import math
 import sys
 from dataclasses import dataclass
@@ -31,7 +32,7 @@ from ..core.errors import TrackTwinError
 from ..core.params import Config, param
 from ..core.settlement_loop import crossing_cycles, crossing_date
 from ..core.profile import Profile
-from .common import header, load_setup, node_main, publisher_qos, same_run
+from .common import graph_setting, header, load_setup, node_main, publisher_qos, same_run
 from .diagnostics import DiagnosticsPublisher, Level
 from .params import ConfigParameters
 
@@ -46,18 +47,9 @@ class MonitorParams(Config):
 
     config_file: str = param("", unit="-", doc="scenario YAML (quality, line speed, traffic rate); '' = the paper's case")
     line_speed_kmh: float | None = param(None, unit="km/h", doc="line speed selecting the limits (default: the config's)", gt=0.0)
-    traffic_rate: float | None = param(None, unit="axles/day", doc="axle passages per day for dates (default: prediction.traffic_rate)", gt=0.0)
-    start_date: str | None = param(None, unit="-", doc="date of N = 0, ISO YYYY-MM-DD (default: prediction.start_date; none: no dates)")
+    traffic_rate: float | None = param(None, unit="axles/day", doc="read-only: prediction.traffic_rate of the config (dates); a different value is refused", gt=0.0)
+    start_date: str | None = param(None, unit="-", doc="read-only: prediction.start_date of the config (date of N = 0); a different value is refused")
     trend_window: int = param(2, unit="-", doc="geometries in the least-squares D1 trend", ge=2, le=100000)
-
-    def validate(self) -> None:
-        if self.start_date is not None:
-            try:
-                dt.date.fromisoformat(self.start_date)
-            except ValueError:
-                from ..core.errors import ConfigError
-
-                raise ConfigError(f"`start_date` must be an ISO date YYYY-MM-DD, got {self.start_date!r}") from None
 
 
 def limit_cycles(cycles: list[float], d1: list[float], limit_m: float, trend: float) -> float:
@@ -79,9 +71,13 @@ class IrregularityMonitorNode(Node):
         super().__init__(node_name, **kwargs)
         from track_twin_msgs.msg import TrackGeometry, TrackQuality
 
-        self._params = ConfigParameters(self, MonitorParams, read_only=("config_file",))
+        # the traffic rate and the start date are the graph's, from the config: read-only
+        self._params = ConfigParameters(self, MonitorParams, read_only=("config_file", "traffic_rate", "start_date"))
         p = self._params.config
         self.setup = setup if setup is not None else load_setup(p.config_file)
+        cfg = self.setup.config
+        self._rate = graph_setting("traffic_rate", p.traffic_rate, cfg.traffic_rate, "prediction.traffic_rate")
+        self._start_date = graph_setting("start_date", p.start_date, cfg.start_date, "prediction.start_date")
         self._Quality = TrackQuality
         self._pub = self.create_publisher(TrackQuality, "track/quality", publisher_qos("track/quality", qos))
         self._sub = self.create_subscription(TrackGeometry, "track/geometry", self._on_geometry,
@@ -116,9 +112,7 @@ class IrregularityMonitorNode(Node):
 
     def _date(self, cycles: float) -> str:
         """ISO date of ``cycles`` from the traffic rate and start date ('' without either)."""
-        cfg = self.setup.config
-        p = self._params.config
-        _, date = crossing_date(cycles, p.traffic_rate or cfg.traffic_rate, p.start_date or cfg.start_date)
+        _, date = crossing_date(cycles, self._rate, self._start_date)
         return date or ""
 
     def _publish(self, geo: Any, rep: Any, speed_kmh: float) -> None:

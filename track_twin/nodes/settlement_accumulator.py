@@ -34,7 +34,7 @@ from ..core.errors import ConfigError, InputError
 from ..core.params import Config, param
 from ..core.settlement_loop import STOP_CODES, STOP_ITERATIONS, SettlementAccumulator
 from ..core.settlement import AccumulatedSettlement
-from .common import float64_array, header, load_setup, node_main, publisher_qos, same_run, time_msg
+from .common import float64_array, graph_setting, header, load_setup, node_main, publisher_qos, same_run, time_msg
 from .diagnostics import DiagnosticsPublisher, Level
 from .params import ConfigParameters
 
@@ -51,7 +51,7 @@ class AccumulatorParams(Config):
     y_max: float | None = param(None, unit="m", doc="stop at this settlement (overrides prediction.y_max)", gt=0.0)
     delta_cycles: float | None = param(None, unit="cycles", doc="ΔN per iteration (overrides prediction.delta_cycles)", gt=0.0)
     publish_clock: bool = param(False, unit="-", doc="publish /clock = the section's service time (N / traffic rate since N = 0) and stamp with it; for use_sim_time")
-    traffic_rate: float | None = param(None, unit="axles/day", doc="traffic rate of the /clock (default: prediction.traffic_rate)", gt=0.0)
+    traffic_rate: float | None = param(None, unit="axles/day", doc="read-only: prediction.traffic_rate of the config (the /clock's rate); a different value is refused", gt=0.0)
 
 
 class SettlementAccumulatorNode(Node):
@@ -77,11 +77,11 @@ class SettlementAccumulatorNode(Node):
         self._sub = self.create_subscription(TrackResponse, "track/response", self._on_response,
                                              publisher_qos("track/response", qos))
         self._clock_pub = None
-        self._rate = p.traffic_rate or self.config.traffic_rate
+        self._rate = graph_setting("traffic_rate", p.traffic_rate, self.config.traffic_rate, "prediction.traffic_rate")
         if p.publish_clock:
             if not self._rate:
-                raise ConfigError("parameter `publish_clock` needs a traffic rate: set `traffic_rate` "
-                                  "or prediction.traffic_rate (axles/day) in the config")
+                raise ConfigError("parameter `publish_clock` needs a traffic rate: set "
+                                  "prediction.traffic_rate (axles/day) in the config")
             try:  # N never passes n_max: if that fits a builtin_interfaces/Time, every N does
                 self.service_time(self.config.n_max)
             except InputError as exc:
