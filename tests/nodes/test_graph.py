@@ -148,6 +148,34 @@ def test_run_end_to_end_matches_predict(launch, ros_procs, tmp_path, short_refer
     _readers_nobody_here_wrote(bag, sum(counts.values()))
 
 
+def test_run_report_is_the_engines_and_says_what_ran(launch, ros_procs, tmp_path):
+    """A params file's n_max reaches the report's config, and the printed limit lines are the
+    engine's crossings on the recorded run: the lines ``track-twin predict`` prints for the
+    config with that n_max."""
+    cfg = _write_config(tmp_path / "short.yaml", SHORT)
+    params = tmp_path / "params.yaml"
+    params.write_text("settlement_accumulator:\n  ros__parameters:\n    n_max: 100000.0\n")
+    bag = tmp_path / "bags" / "nmax"
+    p, out = launch(cfg, bag, "--params-file", str(params))
+    rc = p.wait(timeout=120)
+    stdout, stderr = ros_procs.output(p)
+    assert rc == 0, stdout + stderr
+    report = json.loads((out / "prediction.json").read_text())
+    assert report["config"]["n_max"] == 100000.0 and report["load_cycles"] == 100000.0
+    assert report["config"]["y_max"] == 0.005 and report["config"]["traffic_rate"] == 50000.0
+    # predict on the config that ran (the YAML with the params file's n_max)
+    ran = _write_config(tmp_path / "ran.yaml", {"prediction": {**SHORT["prediction"], "n_max": 100000.0}})
+    ref = ros_procs.start("-m", "track_twin", "predict", "--config", str(ran), "--quiet", name="predict")
+    assert ref.wait(timeout=60) == 0
+    ref_out, _ = ros_procs.output(ref)
+    limit = [line for line in ref_out.splitlines() if line.startswith("  D1 ") and " limit " in line]
+    assert len(limit) == 2 and "(2030-01-01)" in limit[1], ref_out
+    run_lines = stdout.splitlines()
+    assert [line for line in run_lines if line.startswith("  D1 ") and " limit " in line] == limit
+    # the monitor's extrapolation is shown only under its own label
+    assert sum("monitor's live estimate" in line for line in run_lines) == 1, stdout
+
+
 def _stamp_ns(msg) -> int:
     return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 

@@ -37,6 +37,7 @@ class BagRun:
             self.passages: dict[int, dict[int, Any]] = {}
             for m in self._decoded(r, f"{ns}/train/passage"):
                 self.passages.setdefault(m.iteration, {})[m.component] = m
+            self.loop_settings = self._loop_settings(self._decoded(r, f"{ns}/diagnostics"))
         if not self.geometry:
             raise InputError(f"{bag}: no {ns}/track/geometry recorded")
 
@@ -45,6 +46,30 @@ class BagRun:
         if topic not in reader.topics:
             return []
         return [m.decode() for m in reader.messages(topic)]
+
+    @staticmethod
+    def _loop_settings(diagnostics: list[Any]) -> dict[str, Any]:
+        """The loop settings the accumulator ran with (its parameters over the config: n_max,
+        y_max, ΔN), from the last ``settlement_accumulator: loop`` status; {} if none (a bag
+        recorded before the status carried them)."""
+        found: dict[str, Any] = {}
+        for arr in diagnostics:
+            for st in arr.status:
+                if st.name.rsplit("/", 1)[-1] != "settlement_accumulator: loop":
+                    continue
+                found = {}
+                for kv in st.values:
+                    if kv.key.startswith("config."):
+                        try:
+                            found[kv.key[len("config."):]] = None if kv.value == "None" else float(kv.value)
+                        except ValueError:
+                            raise InputError(f"the accumulator's loop status has a bad {kv.key} {kv.value!r}") from None
+        return found
+
+    def run_config(self, setup: Any) -> Any:
+        """The loop settings of the run: ``setup``'s, with what the accumulator ran with instead
+        (a params file's n_max, y_max or ΔN)."""
+        return setup.config.replace(**self.loop_settings) if self.loop_settings else setup.config
 
     @property
     def final_settlement(self) -> Any:
@@ -58,8 +83,10 @@ class BagRun:
         return m.axle_x0_m[0] + m.speed_m_s * t, f
 
     def result(self, setup: Any) -> PredictionResult:
-        """The run as the engine's result, with ``setup``'s law, config and limits."""
-        cfg = setup.config
+        """The run as the engine's result, with ``setup``'s law and limits and the loop settings
+        the run had (:meth:`run_config`); its limit crossings are the engine's rule
+        (:func:`~track_twin.core.settlement_loop.limit_crossing`) on the recorded D1 history."""
+        cfg = self.run_config(setup)
         n_comp = len(cfg.traffic)
         last = max(self.geometry)
         records = []

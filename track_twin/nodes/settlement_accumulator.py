@@ -38,7 +38,11 @@ from .common import float64_array, graph_setting, header, load_setup, node_main,
 from .diagnostics import DiagnosticsPublisher, Level
 from .params import ConfigParameters
 
-__all__ = ["AccumulatorParams", "SettlementAccumulatorNode", "main"]
+__all__ = ["AccumulatorParams", "LOOP_PARAMETERS", "SettlementAccumulatorNode", "main"]
+
+#: The loop settings a parameter may override; the ``loop`` diagnostics status carries the values
+#: the node runs with as ``config.<name>`` (exact, ``repr``), so a run's report says what ran.
+LOOP_PARAMETERS = ("n_max", "y_max", "delta_cycles")
 
 
 @dataclass(frozen=True)
@@ -66,7 +70,7 @@ class SettlementAccumulatorNode(Node):
         self._params = ConfigParameters(self, AccumulatorParams, read_only=[s.name for s in AccumulatorParams.param_table()])
         p = self._params.config
         self.setup = setup if setup is not None else load_setup(p.config_file)
-        overrides = {k: getattr(p, k) for k in ("n_max", "y_max", "delta_cycles") if getattr(p, k) is not None}
+        overrides = {k: getattr(p, k) for k in LOOP_PARAMETERS if getattr(p, k) is not None}
         self.config = self.setup.config.replace(**overrides) if overrides else self.setup.config
         self._n_comp = len(self.config.traffic)
         self._level0 = self.setup.initial_level_m
@@ -221,7 +225,8 @@ class SettlementAccumulatorNode(Node):
 
     def _report(self, level: Level, message: str) -> None:
         acc = self.acc
-        values = {"state": self.state, "iteration": self.iteration}
+        values = {"state": self.state, "iteration": self.iteration,
+                  **{f"config.{k}": repr(getattr(self.config, k)) for k in LOOP_PARAMETERS}}
         if acc is not None:
             values.update({"load_cycles": float(acc.cycles), "settlement_max_m": float(np.max(acc.state.tau_m)),
                            "stop_reason": acc.stop_reason or ""})

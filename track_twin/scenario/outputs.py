@@ -10,17 +10,34 @@ from __future__ import annotations
 import csv
 import json
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, Mapping
 
 from ..core.settlement_loop import PredictionResult
 
 __all__ = [
+    "limit_lines",
     "result_json",
     "write_json",
     "write_outputs",
     "write_settlement_csv",
     "write_sleeper_csv",
 ]
+
+
+def limit_lines(result: PredictionResult, limits: Mapping[str, Any]) -> list[str]:
+    """The report's lines on the D1 limits: when the prediction reaches the alert and the
+    intervention limit, from the engine's crossings of ``result`` (interpolated in its D1
+    history, :func:`~track_twin.core.settlement_loop.limit_crossing`; "not reached" within the
+    run otherwise).  ``limits`` is ``PredictionSetup.limits_info()`` (``al_m``, ``il_m``, m).
+    ``track-twin predict`` and ``track-twin run`` both print these, so one config gives the
+    same lines in one process and across the graph."""
+    lines = []
+    for level, key in (("alert", "al_m"), ("intervention", "il_m")):
+        hits = [c for c in result.limit_crossings if c.level == level and c.cycles is not None]
+        first = min(hits, key=lambda c: c.cycles) if hits else None
+        when = "not reached" if first is None else f"{first.cycles:,.0f} cycles" + (f" ({first.date})" if first.date else "")
+        lines.append(f"  D1 {level:<12} limit {limits[key] * 1e3:.1f} mm: {when}")
+    return lines
 
 
 def _open(target: str | Path | IO[str]):

@@ -7,6 +7,7 @@ import time
 from pathlib import Path
 
 from ...scenario.prediction import build_prediction
+from ...scenario.outputs import limit_lines
 from ...core.errors import InputError
 from ..api import (GAP_M, POSITION_M, REALISATIONS, Progress, add_config, add_json, add_measured, check_output_dir,
                    config_of, emit, measured_kwargs, number, section, speed_kmh)
@@ -91,12 +92,7 @@ def run(args: argparse.Namespace) -> int:
         f"mean {result.mean_settlement_m * 1e3:.3f} mm",
     ]
     lim = setup.limits_info()
-    for level in ("alert", "intervention"):
-        cyc = summary.get(f"cycles_to_{level}")
-        date = summary.get(f"date_{level}")
-        val = lim["al_m" if level == "alert" else "il_m"]
-        when = "not reached" if cyc is None else f"{cyc:,.0f} cycles" + (f" ({date})" if date else "")
-        lines.append(f"  D1 {level:<12} limit {val * 1e3:.1f} mm: {when}")
+    lines += limit_lines(result, lim)
     if lim.get("note"):
         lines.append(f"  note: {lim['note']}")
     if setup.base.section is not None:

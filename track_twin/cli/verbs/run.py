@@ -60,12 +60,27 @@ def _mm(x: float) -> str:
     return f"{x * 1e3:.3f} mm"
 
 
-def _cycles_text(c: float, date: str) -> str:
+def _estimate_text(c: float, date: str) -> str:
+    """The monitor's live estimate of a limit crossing (NaN: its D1 trend does not worsen)."""
     if c is None or not math.isfinite(c):
         return "not reached (D1 trend not worsening)"
-    if c == 0:
-        return "reached at N = 0 (the initial profile is at the limit)"
-    return f"N = {c:,.0f} cycles" + (f" ({date})" if date else "")
+    return f"{c:,.0f} cycles" + (f" ({date})" if date else "")
+
+
+def _monitor_estimate(q: Any) -> dict[str, Any] | None:
+    """What the monitor published last: its live estimate along the D1 trend, not the report's."""
+    if q is None:
+        return None
+    finite = (lambda v: v if math.isfinite(v) else None)
+    return {
+        "what": "irregularity_monitor's live estimate: interpolated in the D1 history when reached, "
+                "else extrapolated along the least-squares D1 trend",
+        "d1_trend_m_per_cycle": finite(q.d1_trend_m_per_cycle),
+        "cycles_to_alert_limit": finite(q.cycles_to_alert_limit),
+        "date_alert_limit": q.date_alert_limit or None,
+        "cycles_to_intervention_limit": finite(q.cycles_to_intervention_limit),
+        "date_intervention_limit": q.date_intervention_limit or None,
+    }
 
 
 def _import_report_modules() -> None:
@@ -171,7 +186,7 @@ def _report(args: argparse.Namespace, setup: Any, outcome: Any, bag: Path, out: 
     from ...scenario.figures import save
     from ...scenario.prediction_figures import contact_force_figure, profile_evolution_figure, settlement_vs_cycles_figure
     from ...nodes.run_report import read_run
-    from ...scenario.outputs import write_outputs
+    from ...scenario.outputs import limit_lines, write_outputs
 
     rec = read_run(bag, outcome.namespace)
     result = rec.result(setup)
@@ -184,6 +199,9 @@ def _report(args: argparse.Namespace, setup: Any, outcome: Any, bag: Path, out: 
         f"N = {rec.geometry[last].load_cycles:,.0f} (iteration {last})": rec.passage_forces(last),
     }), out / FIGURES[2])
     q = outcome.quality
+    lim = setup.limits_info()
+    final_d1 = result.records[-1].metrics.get("d1_max_m")
+    crossing = {c.level: c for c in result.limit_crossings if c.metric == "d1_max_m"}
     t = outcome.timings
     t["report_s"] = time.monotonic() - t0
     t["command_s"] = t["validate_s"] + t.get("total_s", 0.0) + t["report_s"]
@@ -194,12 +212,16 @@ def _report(args: argparse.Namespace, setup: Any, outcome: Any, bag: Path, out: 
         "load_cycles": result.load_cycles, "iterations": result.iterations, "passages": result.passages,
         "stop_reason": result.stop_reason, "max_settlement_m": result.max_settlement_m,
         "mean_settlement_m": result.mean_settlement_m,
-        "cycles_to_intervention_limit": None if q is None else q.cycles_to_intervention_limit,
-        "date_intervention_limit": None if q is None else (q.date_intervention_limit or None),
-        "cycles_to_alert_limit": None if q is None else q.cycles_to_alert_limit,
-        "intervention_limit_m": None if q is None else q.intervention_limit_m,
-        "final_d1_max_m": None if q is None else q.d1_max_m,
+        # the limit crossings are the engine's on the recorded D1 history, as predict computes them
+        "cycles_to_intervention_limit": crossing["intervention"].cycles,
+        "date_intervention_limit": crossing["intervention"].date,
+        "cycles_to_alert_limit": crossing["alert"].cycles,
+        "date_alert_limit": crossing["alert"].date,
+        "intervention_limit_m": lim["il_m"], "alert_limit_m": lim["al_m"],
+        "final_d1_max_m": final_d1,
         "quality_class": None if q is None else q.quality_class,
+        "monitor_live_estimate": _monitor_estimate(q),
+        "config": result.config,
         "topics": dict(sorted(rec.counts.items())), "timings_s": t,
     }
     lines = [
@@ -208,13 +230,13 @@ def _report(args: argparse.Namespace, setup: Any, outcome: Any, bag: Path, out: 
         f"  stop reason:         {result.stop_reason}",
         f"  max settlement:      {_mm(result.max_settlement_m)} (mean {_mm(result.mean_settlement_m)})",
     ]
-    if q is not None:
-        lines += [
-            f"  track quality:       D1 max {_mm(q.d1_max_m)} (IL {_mm(q.intervention_limit_m)}, AL {_mm(q.alert_limit_m)}), "
-            f"class {q.quality_class}",
-            f"  intervention limit:  {_cycles_text(q.cycles_to_intervention_limit, q.date_intervention_limit)}",
-            f"  alert limit:         {_cycles_text(q.cycles_to_alert_limit, q.date_alert_limit)}",
-        ]
+    if final_d1 is not None:
+        lines.append(f"  track quality:       D1 max {_mm(final_d1)} (IL {_mm(lim['il_m'])}, AL {_mm(lim['al_m'])})"
+                     + ("" if q is None else f", class {q.quality_class}"))
+    lines += limit_lines(result, lim)
+    if q is not None:  # labelled: the monitor's extrapolation is not the report's calculation
+        lines.append(f"  monitor's live estimate (D1 trend): IL {_estimate_text(q.cycles_to_intervention_limit, q.date_intervention_limit)}, "
+                     f"AL {_estimate_text(q.cycles_to_alert_limit, q.date_alert_limit)}")
     lines += [
         f"  bag:                 {bag}/ ({sum(rec.counts.values())} messages on {len(rec.counts)} topics)",
         f"  figures:             {', '.join(str(out / f) for f in FIGURES)}",
