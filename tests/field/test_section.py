@@ -59,7 +59,7 @@ def test_band_pass_of_the_input_profile(survey_csv):
 
 
 def test_refusals_instead_of_silent_truncation(survey_csv, tmp_path):
-    with pytest.raises(InputError, match=r"covers km 98.000-100.000 .* beyond the 90 m track model: .*--from-km/--to-km"):
+    with pytest.raises(InputError, match=r"covers km 98.000-100.000 .* beyond the 90 m track model: .*`measured.from_km`/`measured.to_km`"):
         build_scenario({}, irregularity_csv=str(survey_csv))
     with pytest.raises(InputError, match=r"window km 97.900-98.100 is not inside"):
         build_scenario({}, irregularity_csv=str(survey_csv), from_km=97.9, to_km=98.1)
@@ -113,7 +113,9 @@ def test_cli_passage_says_what_it_did(survey_csv, tmp_path):
     assert "band-passed to 3-25 m" in out["scenario"]["irregularity"]
     r = subprocess.run([sys.executable, "-m", "track_twin", "passage", "--irregularity", str(survey_csv)],
                        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
-    assert r.returncode == 1 and r.stderr.count("\n") == 1 and "--from-km/--to-km" in r.stderr
+    # the library names the config keys; the CLI adds the options that set them
+    assert r.returncode == 1 and r.stderr.count("\n") == 1
+    assert "`measured.from_km` (--from-km)/`measured.to_km` (--to-km)" in r.stderr, r.stderr
 
 
 def test_a_gap_elsewhere_on_the_line_does_not_refuse_the_window(tmp_path):

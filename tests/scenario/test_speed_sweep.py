@@ -93,7 +93,7 @@ def test_scenario_sweep_is_the_scenario_run(small):
 def test_scenario_sweep_bad_input():
     with pytest.raises(ConfigError, match="realisations"):
         scenario_sweep(speeds_kmh=[200], realisations=0)
-    with pytest.raises(ConfigError, match="speeds-kmh"):
+    with pytest.raises(ConfigError, match="`speeds_kmh` must be > 0 km/h"):
         scenario_sweep(speeds_kmh=[0.0])
     with pytest.raises(ConfigError, match="tram"):
         scenario_sweep(speeds_kmh=[200], vehicle="tram")

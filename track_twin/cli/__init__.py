@@ -108,6 +108,31 @@ def _quiet_stdout() -> None:
         pass
 
 
+#: Library settings a verb takes as a command-line option: the library's errors name the setting
+#: (a config key or an argument), and the CLI adds the option that sets it, when the verb has it.
+FLAG_OF = {
+    "`measured.file`": "--irregularity", "`measured.from_km`": "--from-km", "`measured.to_km`": "--to-km",
+    "`measured.band_m`": "--band-m", "`search_m`": "--search-m", "`realisations`": "--realisations",
+    "`speeds_kmh`": "--speeds-kmh",
+}
+
+
+def with_flags(text: str, options: set[str]) -> str:
+    """An error message with the command-line option of each setting it names that the verb
+    has (``options``: its option strings): "`measured.band_m` (--band-m) must be ..."."""
+    for key, flag in FLAG_OF.items():
+        if flag in options and key in text:
+            text = text.replace(key, f"{key} ({flag})")
+    return text
+
+
+def _options_of(parser: argparse.ArgumentParser, verb: str) -> set[str]:
+    for action in parser._actions:  # argparse keeps its subparsers there, and only there
+        if isinstance(action, argparse._SubParsersAction) and verb in action.choices:
+            return set(action.choices[verb]._option_string_actions)
+    return set()
+
+
 def main(argv: list[str] | None = None) -> int:
     words = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(_verb_of(words))
@@ -134,7 +159,7 @@ def main(argv: list[str] | None = None) -> int:
             _quiet_stdout()
             return EXIT_BROKEN_PIPE
         except TrackTwinError as exc:
-            sys.stderr.write(f"{PROG} {verb}: error: {exc}\n")
+            sys.stderr.write(f"{PROG} {verb}: error: {with_flags(str(exc), _options_of(parser, verb))}\n")
             return 1
         except PlausibilityWarning as exc:
             sys.stderr.write(f"{PROG} {verb}: error: {exc} (--strict)\n")

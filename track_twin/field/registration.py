@@ -165,7 +165,7 @@ def register(
         best correlation is below the threshold — saying which and by how much.
     """
     if not (math.isfinite(search_m) and search_m > 0):
-        raise InputError(f"--search-m must be > 0 m, got {search_m!r}")
+        raise InputError(f"the search range `search_m` must be > 0 m, got {search_m!r}")
     h = float(ref.step_m)
     if not h < D1_BAND_M[0] / 2:
         raise InputError(f"survey step {h:g} m is too coarse for the D1 band (needs < {D1_BAND_M[0] / 2:g} m)")
@@ -205,7 +205,7 @@ def register(
     if j in (0, lags.size - 1) and cc[j] >= thr:
         raise InputError(
             f"the best correlation ({cc[j]:.2f}) is at the edge of the search (offset {lags[j] * h:+.2f} m): "
-            f"the offset may be larger than --search-m {search_m:g} m"
+            f"the offset may be larger than the search range `search_m` {search_m:g} m"
         )
     if j in (0, lags.size - 1):  # weak and at the edge: no interior neighbours to refine with
         c_m = c_p = c_0 = cc[j]

@@ -53,11 +53,11 @@ class MeasuredConfig(Config):
 
     def validate(self) -> None:
         if (self.from_km is None) != (self.to_km is None):
-            raise ConfigError("`measured.from_km` and `measured.to_km` (--from-km/--to-km) go together")
+            raise ConfigError("`measured.from_km` and `measured.to_km` go together")
         if self.from_km is not None and not self.to_km > self.from_km:
             raise ConfigError(f"`measured.to_km` ({self.to_km:g}) must be beyond `from_km` ({self.from_km:g})")
         if self.band_m and (len(self.band_m) != 2 or not self.band_m[0] < self.band_m[1]):
-            raise ConfigError(f"`measured.band_m` (--band-m) must be [shortest, longest] wavelength in m, got {list(self.band_m)}")
+            raise ConfigError(f"`measured.band_m` must be [shortest, longest] wavelength in m, got {list(self.band_m)}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -104,7 +104,7 @@ def _fits(path, c0: float, c1: float, track_length_m: float) -> None:
         raise InputError(
             f"{path} covers km {c0 / 1000:.3f}-{c1 / 1000:.3f} ({c1 - c0:.1f} m), beyond the "
             f"{track_length_m:g} m track model: choose the stretch the wheels run over with "
-            "--from-km/--to-km (or `measured.from_km`/`to_km`); the track length and the wheel "
+            "`measured.from_km`/`measured.to_km`; the track length and the wheel "
             "run are then set from it"
         )
 
@@ -139,7 +139,7 @@ def measured_section(
     """
     path = cfg.file
     if path is None:
-        raise ConfigError("no measured profile given (--irregularity FILE or `measured.file`)")
+        raise ConfigError("no measured profile given (`measured.file`)")
     notes: list[str] = []
     extent = None  # the whole file's chainage, m, when only part of it is read
     if is_survey_csv(path):

@@ -62,13 +62,13 @@ def scenario_sweep(
     """
     config = dict(config or {})
     if isinstance(realisations, bool) or int(realisations) != realisations or realisations < 1:
-        raise ConfigError(f"`--realisations` must be an integer >= 1, got {realisations!r}")
+        raise ConfigError(f"`realisations` must be an integer >= 1, got {realisations!r}")
     speeds = [float(v) for v in speeds_kmh]
     bad = [v for v in speeds if not v > 0]
     if bad:
-        raise ConfigError(f"`--speeds-kmh` must be > 0 km/h, got {bad[0]:g}")
+        raise ConfigError(f"`speeds_kmh` must be > 0 km/h, got {bad[0]:g}")
     if not speeds:
-        raise ConfigError("`--speeds-kmh` needs at least one speed")
+        raise ConfigError("`speeds_kmh` needs at least one speed")
     irr = dict(config.get("irregularity") or {})
     first = int(irr.get("seed", 0) or 0)
     seeds = [first + j for j in range(int(realisations))]
