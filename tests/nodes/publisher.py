@@ -1,6 +1,6 @@
 """Test helper process: publishes twin messages for the recorder tests.
 
-    python tests/nodes/publisher.py COUNT [--wait-subscribers N] [--period S] [--extra TOPIC]
+    python tests/nodes/publisher.py COUNT [--subscribers TOPIC=N ...] [--period S] [--extra TOPIC]
 
 Publishes one latched ``track/geometry`` first, then COUNT ``track/settlement`` +
 ``train/passage`` messages (and COUNT ``std_msgs/String`` on ``--extra``), each once the
@@ -28,6 +28,8 @@ def main() -> int:
     ap.add_argument("--extra", default="")
     ap.add_argument("--linger", type=float, default=0.5)
     ap.add_argument("--timeout", type=float, default=15.0)
+    ap.add_argument("--subscribers", action="append", default=[], metavar="TOPIC=N",
+                    help="subscriptions TOPIC must have before publishing (default 1 on every topic)")
     a = ap.parse_args()
     rclpy.init()
     from std_msgs.msg import String
@@ -45,7 +47,8 @@ def main() -> int:
     pubs["geo"].publish(geo)  # latched: the recorder gets it even though it subscribes later
     deadline = time.monotonic() + a.timeout
     live = [p for k, p in pubs.items() if k != "geo"]
-    while any(p.get_subscription_count() == 0 for p in live):
+    need = {t.lstrip("/"): int(n) for t, n in (x.split("=") for x in a.subscribers)}
+    while any(p.get_subscription_count() < need.get(p.topic_name.lstrip("/"), 1) for p in live):
         if time.monotonic() > deadline:
             print("no subscriber", flush=True)
             return 2

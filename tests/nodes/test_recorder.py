@@ -28,8 +28,9 @@ def _recorder(procs, bag, *extra, name="recorder"):
     return p
 
 
-def _publish(procs, count=5):
-    pub = procs.start(PUBLISHER, str(count), "--extra", "/extra", "--linger", "0.5", name="publisher")
+def _publish(procs, count=5, *subscribers):
+    waits = [a for s in subscribers for a in ("--subscribers", s)]
+    pub = procs.start(PUBLISHER, str(count), "--extra", "/extra", "--linger", "0.5", *waits, name="publisher")
     assert pub.wait(timeout=30) == 0, procs.output(pub)
     return pub
 
@@ -112,8 +113,10 @@ def test_regex_and_exclude_select_topics(ros_procs, tmp_path):
         "--ros-args", "-p", "flush_period_s:=0.2", name="recorder",
     )
     ros_procs.wait_for(rec, "recording to", timeout=20)
-    everything = _recorder(ros_procs, tmp_path / "all", name="recorder_all")  # the publisher waits for a subscriber on each topic
-    _publish(ros_procs)
+    everything = _recorder(ros_procs, tmp_path / "all", name="recorder_all")
+    # both recorders on /extra and /train/passage before the first message: the filtered one
+    # subscribes only once it has discovered the publisher's topics
+    _publish(ros_procs, 5, "/extra=2", "/train/passage=2")
     for p in (rec, everything):
         p.send_signal(signal.SIGINT)
         assert p.wait(timeout=10) == 0, ros_procs.output(p)
