@@ -49,6 +49,7 @@ from typing import IO, Iterable, Sequence
 import numpy as np
 
 from ..core.errors import InputError
+from .text_csv import data_lines, read_data_text
 
 __all__ = [
     "FORMAT_TAG",
@@ -200,29 +201,16 @@ class SensorTable:
                 )
 
 
-def _read_text(path: str | Path) -> tuple[str, str]:
-    p = Path(path)
-    try:
-        return str(p), p.read_text(encoding="utf-8")
-    except UnicodeDecodeError as e:
-        raise InputError(f"{p}: not UTF-8 text (byte {e.start})") from None
-    except OSError as e:
-        raise InputError(f"{p}: cannot read ({e.strerror})") from None
-
-
 def read_sensor_table(path: str | Path) -> SensorTable:
     """Read a sensor table CSV (``sensor_id,chainage_m,quantity,unit``; ``#`` lines are comments).
 
     Raises :class:`InputError` naming the file and line of a bad row.
     """
-    name, text = _read_text(path)
+    name, text = read_data_text(path, "sensor table")
     header: list[str] | None = None
     sensors: list[Sensor] = []
     want = ["sensor_id", "chainage_m", "quantity", "unit"]
-    for ln, raw in enumerate(text.splitlines(), start=1):
-        line = raw.strip()
-        if not line or line.startswith("#"):
-            continue
+    for ln, line in data_lines(text):
         cells = [c.strip() for c in line.split(",")]
         if header is None:
             if cells != want:
@@ -382,20 +370,12 @@ def read_sensor_csv(path: str | Path, table: SensorTable, *, allow_missing: bool
         ("time runs backwards" at its line), irregular sampling inside a passage or a rate
         outside 1–10 kHz — each naming the file and line.
     """
-    name, text = _read_text(path)
-    meta: dict[str, str] = {}
+    name, text = read_data_text(path, "sensor CSV")
+    meta_lines: dict[str, tuple[str, int]] = {}
     header: list[str] | None = None
     rows: list[list[float]] = []
     lines: list[int] = []
-    for ln, raw in enumerate(text.splitlines(), start=1):
-        line = raw.strip()
-        if not line:
-            continue
-        if line.startswith("#"):
-            key, sep, value = line[1:].partition(":")
-            if sep and header is None:
-                meta[key.strip()] = value.strip()
-            continue
+    for ln, line in data_lines(text, meta_lines):
         cells = line.split(",")
         if header is None:
             header = [c.strip() for c in cells]
@@ -420,6 +400,7 @@ def read_sensor_csv(path: str | Path, table: SensorTable, *, allow_missing: bool
             raise InputError(f"{name}:{ln}: time_s is missing or not finite")
         rows.append(row)
         lines.append(ln)
+    meta = {k: v for k, (v, _) in meta_lines.items()}
     if meta.get("format") != FORMAT_TAG:
         raise InputError(f"{name}: not a sensor CSV (no '# format: {FORMAT_TAG}' line)")
     if "t0" not in meta:

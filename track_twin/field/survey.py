@@ -42,6 +42,7 @@ import numpy as np
 
 from ..core.errors import InputError
 from ..core.profile import DEFAULT_MAX_GAP_M, GapReport, Profile, fill_gaps
+from .text_csv import data_lines, read_data_text
 
 __all__ = ["FORMAT_TAG", "RAILS", "Survey", "read_survey_csv", "write_survey_csv"]
 
@@ -275,27 +276,16 @@ def read_survey_csv(path: str | Path) -> Survey:
         Not a survey CSV (missing or other ``format``), not UTF-8, an unknown column, a row
         that is not numbers, or chainage not ascending — each naming the file and line.
     """
-    p = Path(path)
-    name = str(p)
     try:
-        text = p.read_text(encoding="utf-8")
-    except UnicodeDecodeError as e:
-        raise InputError(f"{name}: not UTF-8 text (byte {e.start}); import other encodings with 'track-twin survey import'") from None
-    except OSError as e:
-        raise InputError(f"{name}: cannot read ({e.strerror})") from None
-    meta: dict[str, object] = {}
+        name, text = read_data_text(path, "survey")
+    except InputError as e:
+        if "not UTF-8" in str(e):  # an export in its own encoding: the importer reads it
+            raise InputError(f"{e}; import other encodings with 'track-twin survey import'") from None
+        raise
+    meta_lines: dict[str, tuple[str, int]] = {}
     header: list[str] | None = None
     rows: list[list[float]] = []
-    for ln, raw in enumerate(text.splitlines(), start=1):
-        line = raw.strip()
-        if not line:
-            continue
-        if line.startswith("#"):
-            key, sep, value = line[1:].partition(":")
-            key = key.strip()
-            if sep and key in _META_KEYS and header is None:
-                meta[key] = _meta_value(key, value.strip(), name, ln)
-            continue
+    for ln, line in data_lines(text, meta_lines):
         cells = [c.strip() for c in line.split(",")]
         if header is None:
             header = cells
@@ -312,6 +302,7 @@ def read_survey_csv(path: str | Path) -> Survey:
             raise InputError(f"{name}:{ln}: not a number in {line[:80]!r}") from None
         if math.isnan(rows[-1][0]):
             raise InputError(f"{name}:{ln}: chainage is missing")
+    meta = {k: _meta_value(k, v, name, ln) for k, (v, ln) in meta_lines.items() if k in _META_KEYS}
     if meta.get("format") != FORMAT_TAG:
         raise InputError(f"{name}: not a survey CSV (no '# format: {FORMAT_TAG}' line)")
     if header is None or len(rows) < 2:

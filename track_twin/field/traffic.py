@@ -31,6 +31,7 @@ import numpy as np
 
 from ..core.errors import InputError
 from .sensors import parse_time
+from .text_csv import data_lines, read_data_text
 
 __all__ = ["FORMAT_TAG", "TrainEvent", "TrainEvents", "read_train_events_csv", "write_train_events_csv"]
 
@@ -168,27 +169,12 @@ def read_train_events_csv(path: str | Path) -> TrainEvents:
         non-positive or implausible speed or load, axle lists of different lengths or not
         starting at 0 — each naming the file and line.
     """
-    p = Path(path)
-    name = str(p)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except UnicodeDecodeError as e:
-        raise InputError(f"{name}: not UTF-8 text (byte {e.start})") from None
-    except OSError as e:
-        raise InputError(f"{name}: cannot read ({e.strerror})") from None
-    meta: dict[str, str] = {}
+    name, text = read_data_text(path, "train-event CSV")
+    meta_lines: dict[str, tuple[str, int]] = {}
     header: list[str] | None = None
     events: list[TrainEvent] = []
     last: dt.datetime | None = None
-    for ln, raw in enumerate(text.splitlines(), start=1):
-        line = raw.strip()
-        if not line:
-            continue
-        if line.startswith("#"):
-            key, sep, value = line[1:].partition(":")
-            if sep and header is None:
-                meta[key.strip()] = value.strip()
-            continue
+    for ln, line in data_lines(text, meta_lines):
         cells = [c.strip() for c in line.split(",")]
         if header is None:
             if cells != HEADER:
@@ -212,6 +198,7 @@ def read_train_events_csv(path: str | Path) -> TrainEvents:
             raise InputError(f"{name}:{ln}: {e}") from None
         events.append(ev)
         last = t
+    meta = {k: v for k, (v, _) in meta_lines.items()}
     if meta.get("format") != FORMAT_TAG:
         raise InputError(f"{name}: not a train-event CSV (no '# format: {FORMAT_TAG}' line)")
     if header is None:
