@@ -106,6 +106,12 @@ def test_dashboard_in_headless_chromium_shows_the_live_section(ros_procs, tmp_pa
             browser.screenshot(shot)
         # it was connected, and it redrew as the loop advanced (not one state loaded once)
         assert "live" in seen_status and len(seen_iterations) >= 2 and seen_iterations == sorted(seen_iterations)
+        # the last quality assessment follows the settlement that says the loop finished: give it
+        # (bounded) time to reach the page before reading the drawing
+        end = time.monotonic() + 20
+        while browser.evaluate("document.querySelectorAll('#forecast-chart circle').length") < 11:
+            assert time.monotonic() < end, "the page never drew the 11th D1 point"
+            time.sleep(0.1)
         dom = browser.evaluate("""(() => ({
             segments: [...document.querySelectorAll('#profile-chart rect[data-class]')].map(r => r.dataset.class),
             level_points: (document.querySelector('#level-line').getAttribute('d').match(/[ML]/g) || []).length,
