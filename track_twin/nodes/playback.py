@@ -137,23 +137,9 @@ def load_qos_overrides(path: str) -> dict[str, dict[str, Any]]:
     names and durations as ns (``*_ns`` keys).  Raises :class:`InputError` naming the file,
     topic and key of anything else.
     """
-    import yaml
+    from ..scenario.config import load_yaml_file
 
-    try:
-        with open(path, "rb") as fh:
-            raw = fh.read((1 << 20) + 1)
-    except OSError as exc:
-        raise InputError(f"QoS overrides file {path}: {exc.strerror}") from None
-    if len(raw) > 1 << 20:
-        raise InputError(f"QoS overrides file {path} is larger than 1 MiB")
-    try:
-        data = yaml.load(raw.decode("utf-8"), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
-    except UnicodeDecodeError:
-        raise InputError(f"QoS overrides file {path} is not UTF-8 text") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" (line {mark.line + 1})" if mark is not None else ""
-        raise InputError(f"QoS overrides file {path} is not valid YAML{where}") from None
+    data = load_yaml_file(path, "QoS overrides file", error=InputError)
     if data is None:
         return {}
     if not isinstance(data, Mapping):

@@ -20,9 +20,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Mapping
 
-import yaml
-
-from .config import yaml_load
+from .config import load_yaml_file
 
 from ..core.errors import ConfigError
 from ..core.vehicles import (
@@ -74,14 +72,7 @@ def load_preset(name_or_path: str | Path) -> dict[str, Any]:
         Unknown preset, unreadable file or invalid YAML.
     """
     p = preset_path(name_or_path)
-    try:
-        data = yaml_load(p.read_text())
-    except OSError as exc:
-        raise ConfigError(f"cannot read vehicle preset {p}: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise ConfigError(f"vehicle preset {p} is not valid YAML{where}") from None
+    data = load_yaml_file(p, "vehicle preset")
     if not isinstance(data, dict):
         raise ConfigError(f"vehicle preset {p} must be a mapping, got {type(data).__name__}")
     return data

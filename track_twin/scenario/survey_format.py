@@ -9,11 +9,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import yaml
-
-from ..core.errors import ConfigError
 from ..field.survey_import import SurveyFormat, parse_format
-from .config import yaml_load
+from .config import load_yaml_file
 
 __all__ = ["load_format"]
 
@@ -21,16 +18,5 @@ __all__ = ["load_format"]
 def load_format(path: str | Path) -> SurveyFormat:
     """Read and validate a YAML survey format file (see :func:`parse_format`)."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as e:
-        raise ConfigError(f"cannot read survey format {p}: {e.strerror}") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"survey format {p} is not UTF-8 text") from None
-    try:
-        data = yaml_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise ConfigError(f"survey format {p} is not valid YAML{where}") from None
+    data = load_yaml_file(p, "survey format")
     return parse_format(data, f"survey format {p}")
