@@ -23,8 +23,9 @@ from track_twin.bag.schema import message_definition
 
 pytestmark = pytest.mark.ros
 
-#: 10 increments of 50 000 cycles: a loop of a few seconds, long enough to join it twice.
-LIVE_RUN = {"prediction": {"n_max": 5.0e5, "traffic_rate": 50000.0, "start_date": "2030-01-01"}}
+#: 30 increments of 50 000 cycles: a loop of several seconds, long enough to join it twice even
+#: on a loaded machine (the bridge stops with the loop).
+LIVE_RUN = {"prediction": {"n_max": 1.5e6, "y_max": 0.05, "traffic_rate": 50000.0, "start_date": "2030-01-01"}}
 
 
 def _wait_file_text(path: Path, text: str, timeout_s: float, proc: subprocess.Popen) -> None:
@@ -90,7 +91,7 @@ def test_client_during_a_run_decodes_the_twin_topics_and_a_late_joiner_gets_the_
         assert raw[t] and all(p in bag_raw[t] for p in raw[t]), t
     # from where a joined to the end, every increment, in order, decoded right
     its = [s.iteration for s in got_settlements]
-    assert its == list(range(its[0], its[-1] + 1)) and its[-1] == 10 and got_settlements[-1].stop_reason == "n_max"
+    assert its == list(range(its[0], its[-1] + 1)) and its[-1] == 30 and got_settlements[-1].stop_reason == "n_max"
     for s in got_settlements:
         ref = bag_settlements[s.iteration]
         assert s.load_cycles == ref.load_cycles and s.settlement_max_m == ref.settlement_max_m

@@ -170,8 +170,10 @@ def test_kill_9_of_each_child_stops_the_run_and_names_it(twin, ros_procs, tmp_pa
         its = _settlement_iterations(recovered)  # flushed every second: at least the first
         assert its == list(range(1, len(its) + 1)) and its
     else:
+        # the kill came after the launcher saw increment 2; the recorder, on its own subscription,
+        # may not have taken that one in when it was stopped: increment 1 at least, in order
         its = _settlement_iterations(bag)
-        assert (bag / "metadata.yaml").is_file() and its == list(range(1, len(its) + 1)) and len(its) >= 2
+        assert (bag / "metadata.yaml").is_file() and its == list(range(1, len(its) + 1)) and len(its) >= 1
 
 
 def test_kill_9_of_the_launcher_takes_its_children_along(twin, ros_procs, tmp_path, cpu_hog):
