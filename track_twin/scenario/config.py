@@ -135,6 +135,7 @@ SECTIONS: dict[str, str] = {
     "settlement": "track_twin.core.settlement:SettlementConfig",
     "prediction": "track_twin.core.settlement_loop:PredictionConfig",
     "measured": "track_twin.field.section:MeasuredConfig",
+    "section": "track_twin.assets.section:SectionConfig",
 }
 
 
