@@ -1,0 +1,255 @@
+"""Segment conditions, isolated defects and the maintenance proposal of a prediction.
+
+A ``prediction.json`` (``track-twin predict`` / ``run``) holds, for every iteration, the
+load cycles and the rail level on the model's grid (``records[i].level_m`` on ``grid_x_m``).
+Each level is put on the line's chainage (:mod:`track_twin.assets.section`), in ascending
+chainage whatever the section's direction — so the same track described chainage up or down
+gives the same numbers at the same km — and judged by EN 13848 (:func:`track_twin.core.en13848.evaluate`)
+on segments of ``quality.segment_length`` (200 m) aligned on the line's chainage (km 12.200 -
+12.400, ...), the limits for the line speed.
+
+Per segment and date: SD of D1 and of D2, D1 max and its km, the class (``ok`` below AL,
+``alert`` AL reached or SD alert reached, ``intervention`` IL, ``immediate_action`` IAL: the
+EN 13848-5 alert / intervention / immediate action limits).  The forecast columns (cycles and
+dates to AL and IL at 5/50/95 %, probability of IL by a date) need a forecast with bands: a
+prediction has none, so they stay empty.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import hashlib
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from ..core.en13848 import CLASSES, QualityConfig, evaluate, limits_for, severity_of
+from ..core.errors import InputError
+from ..core.profile import Profile
+from .section import SectionConfig, chainage_m
+
+__all__ = ["ExportData", "LIMIT_NAMES", "SEGMENT_COLUMNS", "EXCEPTION_COLUMNS", "MAINTENANCE_COLUMNS",
+           "config_hash", "from_prediction", "load_result", "maintenance_extents", "recommend"]
+
+#: The EN 13848-5 limit a class means.
+LIMIT_NAMES = {"alert": "AL", "intervention": "IL", "immediate_action": "IAL"}
+
+_FORECAST = [f"{q}_to_{lim}_p{p}" for lim in ("al", "il") for q in ("cycles", "date") for p in (5, 50, 95)]
+#: Columns of segments.csv, in order.
+SEGMENT_COLUMNS = (
+    ["line_id", "track_id", "km_from", "km_to", "covered_km_from", "covered_km_to", "source", "date",
+     "load_cycles", "sd_d1_mm", "sd_d2_mm", "d1_max_mm", "d1_max_km", "quality_class"]
+    + _FORECAST + ["p_il_by", "by_date", "action", "twin_version", "config_hash", "source_id"]
+)
+#: Columns of exceptions.csv, in order.
+EXCEPTION_COLUMNS = ["line_id", "track_id", "parameter", "km_start", "km_end", "peak_mm", "peak_km", "length_m",
+                     "limit_class", "source", "date", "load_cycles", "source_id"]
+#: Columns of maintenance.csv, in order.
+MAINTENANCE_COLUMNS = ["line_id", "track_id", "km_from", "km_to", "date", "action", "reason"]
+
+
+@dataclass
+class ExportData:
+    """What an export writes: rows keyed by their column, values in the columns' units (km, mm);
+    ``section_from_m``/``section_to_m`` the chainage the section covers, m."""
+
+    section: SectionConfig
+    rows: list[dict[str, Any]] = field(default_factory=list)
+    exceptions: list[dict[str, Any]] = field(default_factory=list)
+    section_from_m: float = math.inf
+    section_to_m: float = -math.inf
+
+    def extend(self, other: "ExportData") -> None:
+        self.rows += other.rows
+        self.exceptions += other.exceptions
+        self.section_from_m = min(self.section_from_m, other.section_from_m)
+        self.section_to_m = max(self.section_to_m, other.section_to_m)
+
+
+def load_result(path: str | Path) -> dict:
+    """Read a result JSON and check it is a prediction with rail levels.
+
+    Raises
+    ------
+    InputError
+        Not readable, not JSON, not a prediction (a replay report is named as such), or
+        written without the rail levels (nothing to judge).
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{p}: cannot read: {getattr(exc, 'strerror', None) or exc}") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{p}: not JSON ({exc.msg} at line {exc.lineno})") from None
+    if not isinstance(data, dict):
+        raise InputError(f"{p}: not a result (a JSON object is expected)")
+    if "blocks" in data and "surveys" in data:
+        raise InputError(f"{p}: a replay report has no rail level per segment to judge; export the prediction "
+                         f"(prediction.json of predict or run) instead")
+    if not isinstance(data.get("records"), list) or not isinstance(data.get("grid_x_m"), list):
+        raise InputError(f"{p}: not a prediction.json of predict or run (no records and grid_x_m)")
+    if not data["records"] or any(not isinstance(r, dict) or not isinstance(r.get("level_m"), list)
+                                   for r in data["records"]):
+        raise InputError(f"{p}: the prediction has no quality data (no rail level per iteration: "
+                         f"written without levels)")
+    return data
+
+
+def config_hash(*mappings: Any) -> str:
+    """First 12 hex digits of the SHA-256 of the canonical JSON of ``mappings`` (provenance)."""
+    text = json.dumps(mappings, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def recommend(quality_class: str, il_date_p5: str | None = None, by_date: str | None = None) -> str:
+    """Recommended action of a segment.
+
+    ``intervene`` at IL or IAL; at AL ``plan tamping by DATE`` when a forecast gives the date
+    IL is reached with 5 % probability, ``monitor`` otherwise; below AL ``none``, or
+    ``monitor`` when the forecast's 5 % date to IL falls on or before ``by_date``.
+    """
+    if quality_class not in CLASSES:
+        raise InputError(f"unknown quality class {quality_class!r}")
+    if quality_class in ("intervention", "immediate_action"):
+        return "intervene"
+    if quality_class == "alert":
+        return f"plan tamping by {il_date_p5}" if il_date_p5 else "monitor"
+    if il_date_p5 and by_date and il_date_p5 <= by_date:
+        return "monitor"
+    return "none"
+
+
+def _date_of(cycles: float, rate: float | None, start: str | None) -> str | None:
+    if rate is None or start is None:
+        return None
+    return (dt.date.fromisoformat(start) + dt.timedelta(days=cycles / rate)).isoformat()
+
+
+def _line_speed(result: Mapping[str, Any], speed_kmh: float | None) -> float:
+    if speed_kmh is not None:
+        return float(speed_kmh)
+    speeds = [c.get("speed_kmh") for c in (result.get("config") or {}).get("traffic", []) if isinstance(c, dict)]
+    speeds = [float(v) for v in speeds if isinstance(v, (int, float))]
+    if not speeds:
+        raise InputError("the prediction names no traffic speed: give the line speed")
+    return max(speeds)
+
+
+def from_prediction(
+    result: Mapping[str, Any], section: SectionConfig, quality: QualityConfig | None = None, *,
+    speed_kmh: float | None = None, provenance: Mapping[str, str] | None = None,
+    by_date: str | None = None,
+) -> ExportData:
+    """Segment rows and isolated defects of every iteration of a prediction (see module docstring).
+
+    Parameters
+    ----------
+    result : the parsed prediction.json (:func:`load_result`)
+    section : line, track, chainage and direction of the model's x
+    quality : EN 13848 settings (bands, segment length, limits); the defaults otherwise
+    speed_kmh : line speed selecting the limits, km/h (default: the fastest traffic component)
+    provenance : ``twin_version``, ``config_hash``, ``source_id`` copied into every row
+    by_date : the date the probability of IL is asked for (ISO), copied into ``by_date``
+
+    Raises
+    ------
+    InputError
+        No line or track identity, a level that does not match the grid, or limits that differ
+        from the ones the prediction was run with (another config).
+    """
+    if section.line_id is None or section.track_id is None:
+        raise InputError("the config's `section` must name line_id and track_id to export")
+    q = quality or QualityConfig()
+    speed = _line_speed(result, speed_kmh)
+    limits = limits_for(speed, q)
+    for c in result.get("limit_crossings") or []:
+        want = {"alert": limits.al_m, "intervention": limits.il_m}.get(c.get("level"))
+        if want is not None and isinstance(c.get("limit_m"), (int, float)) and abs(c["limit_m"] - want) > 1e-9:
+            raise InputError(f"the prediction was judged with {c['level']} limit {c['limit_m'] * 1e3:g} mm, this "
+                             f"config gives {want * 1e3:g} mm at {speed:g} km/h: export with the config it was run with")
+    x = np.asarray(result["grid_x_m"], dtype=float)
+    ch = chainage_m(section, x)
+    order = np.argsort(ch)
+    ch = ch[order]
+    cfg = result.get("config") or {}
+    rate, start = cfg.get("traffic_rate"), cfg.get("start_date")
+    prov = dict(provenance or {})
+    out = ExportData(section, section_from_m=float(ch[0]), section_to_m=float(ch[-1]))
+    seg_len = q.segment_length
+    for i, rec in enumerate(result["records"]):
+        level = np.asarray(rec["level_m"], dtype=float)
+        if level.shape != x.shape:
+            raise InputError(f"record {i}: {level.size} levels on a grid of {x.size} points")
+        rep = evaluate(Profile(ch, level[order]), q, speed, segment_origin_m=0.0)
+        cycles = float(rec.get("load_cycles", 0.0))
+        date = _date_of(cycles, rate, start)
+        idx = np.floor(rep.x_m / seg_len + 1e-9).astype(int)
+        for s, s2 in zip(rep.segments, rep.segments_d2):
+            k = int(round(s.start_m / seg_len))
+            sel = idx == k
+            xs, d1 = rep.x_m[sel], np.abs(rep.d1_m[sel])
+            j = int(np.argmax(d1))
+            cls = severity_of(float(d1[j]), limits)
+            if cls == "ok" and s.sd_m >= limits.sd_alert_m * (1 - 1e-9):
+                cls = "alert"
+            row = {
+                "line_id": section.line_id, "track_id": section.track_id,
+                "km_from": s.start_m / 1e3, "km_to": s.end_m / 1e3,
+                "covered_km_from": float(max(s.start_m, ch[0])) / 1e3, "covered_km_to": float(min(s.end_m, ch[-1])) / 1e3,
+                "source": "predicted", "date": date, "load_cycles": cycles,
+                "sd_d1_mm": s.sd_m * 1e3, "sd_d2_mm": s2.sd_m * 1e3, "d1_max_mm": float(d1[j]) * 1e3,
+                "d1_max_km": float(xs[j]) / 1e3,
+                "quality_class": cls, **{c: None for c in _FORECAST}, "p_il_by": None, "by_date": by_date,
+                "action": recommend(cls, None, by_date),
+                "twin_version": prov.get("twin_version"), "config_hash": prov.get("config_hash"),
+                "source_id": prov.get("source_id"),
+            }
+            out.rows.append(row)
+        for d in rep.defects:
+            out.exceptions.append({
+                "line_id": section.line_id, "track_id": section.track_id, "parameter": "D1",
+                "km_start": d.start_m / 1e3, "km_end": d.end_m / 1e3, "peak_mm": d.peak_m * 1e3, "peak_km": d.peak_x_m / 1e3,
+                "length_m": d.length_m, "limit_class": LIMIT_NAMES[d.severity], "source": "predicted",
+                "date": date, "load_cycles": cycles, "source_id": prov.get("source_id"),
+            })
+    return out
+
+
+def maintenance_extents(data: ExportData) -> list[dict[str, Any]]:
+    """Adjacent segments that need work, merged into work extents (chainage in km).
+
+    The latest assessment of each segment counts (the row with most load cycles); segments
+    whose action is ``intervene`` or ``plan tamping by DATE`` and that touch (one's covered
+    end is the next one's covered start, within 1 mm) with the same action are one extent.
+    ``date`` is the assessment date for ``intervene``, the planned date otherwise.
+    """
+    latest: dict[tuple, dict] = {}
+    for r in data.rows:
+        key = (r["line_id"], r["track_id"], round(r["km_from"], 6))
+        if key not in latest or r["load_cycles"] >= latest[key]["load_cycles"]:
+            latest[key] = r
+    need = sorted((r for r in latest.values() if r["action"] == "intervene" or r["action"].startswith("plan tamping")),
+                  key=lambda r: (r["line_id"], r["track_id"], r["covered_km_from"]))
+    out: list[dict[str, Any]] = []
+    for r in need:
+        kind = "intervene" if r["action"] == "intervene" else "plan tamping"
+        date = r["date"] if kind == "intervene" else r["action"].removeprefix("plan tamping by ")
+        reason = (f"{r['quality_class']}: D1 max {r['d1_max_mm']:.2f} mm at km {r['d1_max_km']:.3f}, "
+                  f"SD {r['sd_d1_mm']:.2f} mm")
+        prev = out[-1] if out else None
+        if (prev and prev["line_id"] == r["line_id"] and prev["track_id"] == r["track_id"]
+                and prev["action"] == kind and abs(prev["km_to"] - r["covered_km_from"]) < 1e-6):
+            prev["km_to"] = r["covered_km_to"]
+            prev["date"] = min(d for d in (prev["date"], date) if d) if (prev["date"] or date) else None
+            prev["reason"] += "; " + reason
+            continue
+        out.append({"line_id": r["line_id"], "track_id": r["track_id"], "km_from": r["covered_km_from"],
+                    "km_to": r["covered_km_to"], "date": date, "action": kind, "reason": reason})
+    return out

@@ -1,0 +1,92 @@
+"""``track-twin export``: a prediction's condition on the line's chainage, for asset management.
+
+Reads one or more ``prediction.json`` (of ``predict`` or ``run``) and the config's ``section``
+(line, track, chainage of x = 0, direction, optional WGS84 alignment) and ``quality``, and writes
+into DIR ``segments.csv`` (one row per 200 m segment and date), ``exceptions.csv`` (isolated
+defects), ``maintenance.csv`` (work extents) and, with an alignment, ``segments.geojson``.
+Every file is written to a temporary name and renamed when all are complete.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+from pathlib import Path
+
+from ... import __version__
+from ...assets.conditions import config_hash, from_prediction, load_result, maintenance_extents
+from ...assets.geodesy import Alignment
+from ...assets.writers import exceptions_csv, geojson, geojson_text, maintenance_csv, segments_csv, write_files
+from ...core.errors import InputError
+from ..api import add_config, check_output_dir, config_of, section, speed_kmh
+
+HELP = "export a prediction's segment conditions, defects and work extents on the line's chainage (CSV, GeoJSON)"
+DESCRIPTION = __doc__.split("\n\n")[0]
+
+
+def _iso_date(text: str) -> str:
+    try:
+        return dt.date.fromisoformat(text).isoformat()
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an ISO date YYYY-MM-DD: {text!r}") from None
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("results", nargs="+", metavar="RESULT", help="prediction.json of predict or run")
+    parser.add_argument("--to", choices=("csv", "geojson", "all"), default="all",
+                        help="csv: the three tables; geojson: segments.geojson; all: both (GeoJSON when the "
+                             "config has an alignment)")
+    parser.add_argument("--out", required=True, metavar="DIR", help="output directory (created)")
+    parser.add_argument("--by", type=_iso_date, metavar="DATE",
+                        help="date of the probability of reaching IL (needs a forecast; empty otherwise)")
+    parser.add_argument("--speed-kmh", type=speed_kmh(), metavar="V",
+                        help="line speed selecting the limits (default: the prediction's fastest traffic)")
+    parser.add_argument("--source-id", metavar="ID",
+                        help="bag or survey id in the provenance (default: the result's directory name)")
+    add_config(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    out = check_output_dir(args.out, flag="--out")
+    config = config_of(args)
+    if "section" not in config:
+        raise InputError("the config has no `section` (line_id, track_id, km_at_x0, direction): "
+                         "give it with --config")
+    sec = section(config, "section")
+    quality = section(config, "quality")
+    want_geo = args.to in ("geojson", "all")
+    alignment = None
+    if sec.alignment:
+        alignment = Alignment(sec.alignment, sec.alignment_start_km * 1e3)
+    elif args.to == "geojson":
+        raise InputError("segments.geojson needs `section.alignment` (WGS84 lon/lat) in the config")
+    data = None
+    for path in args.results:
+        result = load_result(path)
+        prov = {"twin_version": __version__,
+                "config_hash": config_hash(result.get("config"), result.get("law"), sec.to_dict(), quality.to_dict()),
+                "source_id": args.source_id or Path(path).resolve().parent.name}
+        part = from_prediction(result, sec, quality, speed_kmh=args.speed_kmh, provenance=prov, by_date=args.by)
+        if data is None:
+            data = part
+        else:
+            data.extend(part)
+    if alignment is not None and not alignment.covers(data.section_from_m, data.section_to_m):
+        raise InputError(f"the alignment covers km {alignment.start_m / 1e3:.3f}-{alignment.end_m / 1e3:.3f}, "
+                         f"shorter than the section km {data.section_from_m / 1e3:.3f}-{data.section_to_m / 1e3:.3f}")
+    files = {}
+    if args.to in ("csv", "all"):
+        files["segments.csv"] = segments_csv(data.rows)
+        files["exceptions.csv"] = exceptions_csv(data.exceptions)
+        files["maintenance.csv"] = maintenance_csv(maintenance_extents(data))
+    if want_geo and alignment is not None:
+        files["segments.geojson"] = geojson_text(geojson(data.rows, data.exceptions, alignment))
+    written = write_files(out, files)
+    print(f"exported {len(data.rows)} segment row(s), {len(data.exceptions)} exception(s) of line {sec.line_id} "
+          f"track {sec.track_id}, km {data.section_from_m / 1e3:.3f}-{data.section_to_m / 1e3:.3f}:")
+    for p in written:
+        print(f"  {p}")
+    if want_geo and alignment is None:
+        print("  (no segments.geojson: the config's section has no alignment)")
+    print("  forecast columns empty: a prediction has no forecast bands")
+    return 0
