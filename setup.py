@@ -48,7 +48,7 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["tests", "tests.*"]),
-    package_data={package_name: ["data/*.yaml", "data/*.csv", "data/*.xml", "data/*/*.yaml", "data/*/*.csv",
+    package_data={package_name: ["data/*.yaml", "data/*.csv", "data/*.xml", "data/*/*.yaml", "data/*/*.csv", "data/schemas/*.json",
                                   "live/web/*.html"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
