@@ -151,7 +151,6 @@ def test_bad_input_one_line_exit_1_nothing_written(tmp_path, capsys, case, words
 def test_write_failure_midway_leaves_nothing(tmp_path, monkeypatch):
     from track_twin.assets import writers
 
-    real = os.replace
     calls = []
 
     def fail_fsync(fd):
@@ -163,4 +162,26 @@ def test_write_failure_midway_leaves_nothing(tmp_path, monkeypatch):
     with pytest.raises(Exception, match="No space left"):
         writers.write_files(tmp_path, {"a.csv": "1\n", "b.csv": "2\n", "c.csv": "3\n"})
     assert list(tmp_path.iterdir()) == []
-    assert real is os.replace
+
+
+def test_recommendation_and_merged_work_extents():
+    from track_twin.assets.conditions import ExportData, maintenance_extents, recommend
+
+    assert recommend("immediate_action") == recommend("intervention") == "intervene"
+    assert recommend("alert") == "monitor" and recommend("alert", "2027-05-01") == "plan tamping by 2027-05-01"
+    assert recommend("ok") == "none" and recommend("ok", "2027-05-01", "2027-06-01") == "monitor"
+
+    def row(km, cycles, cls, action, date="2026-12-01"):
+        return {"line_id": "L", "track_id": "1", "km_from": km, "km_to": km + 0.2, "covered_km_from": km,
+                "covered_km_to": km + 0.2, "load_cycles": cycles, "quality_class": cls, "action": action,
+                "date": date, "d1_max_mm": 7.0, "d1_max_km": km + 0.1, "sd_d1_mm": 1.2}
+    rows = [row(10.0, 0, "intervention", "intervene"),  # superseded by the later assessment below
+            row(10.0, 1e6, "ok", "none"),
+            row(10.2, 1e6, "intervention", "intervene"), row(10.4, 1e6, "immediate_action", "intervene"),
+            row(10.6, 1e6, "alert", "plan tamping by 2027-03-01"), row(10.8, 1e6, "alert", "plan tamping by 2027-02-01"),
+            row(11.2, 1e6, "intervention", "intervene")]  # not adjacent: its own extent
+    ext = maintenance_extents(ExportData(None, rows=rows))
+    assert [(e["km_from"], round(e["km_to"], 6), e["action"], e["date"]) for e in ext] == [
+        (10.2, 10.6, "intervene", "2026-12-01"), (10.6, 11.0, "plan tamping", "2027-02-01"),
+        (11.2, 11.4, "intervene", "2026-12-01")]
+    assert ext[0]["reason"].count(";") == 1
