@@ -129,12 +129,13 @@ def test_bad_input_one_line_exit_1_nothing_written(tmp_path, capsys, case, words
     elif case == "replay":
         result = tmp_path / "replay.json"
         result.write_text(json.dumps({"blocks": [], "surveys": [], "complete": True}))
+    out_args = ()
     if case == "unwritable":
         (tmp_path / "out").mkdir()
         os.chmod(tmp_path / "out", 0o500)
         if os.access(tmp_path / "out", os.W_OK):
-            pytest.skip("running as root: a read-only directory is still writable")
-    out_args = ()
+            # root writes into a mode-0500 directory: use one that nobody can write, /proc's
+            out_args = ("--out", "/proc/track_twin_export")
     if case == "out_under_a_file":
         (tmp_path / "f").write_text("x")
         out_args = ("--out", str(tmp_path / "f" / "out"))
