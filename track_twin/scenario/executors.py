@@ -1,0 +1,171 @@
+"""One interface to run independent tasks: in this process, a local process pool, or Dask.
+
+An :class:`Executor` offers ``submit(fn, arg)`` returning a future (``result()``, ``cancel()``),
+``wait_first(futures)`` returning ``(done, not_done)`` as soon as one is done, and ``close()``;
+the line runner (:mod:`track_twin.scenario.line_run`) uses nothing else, so the same run goes
+on one core, on ``N`` local processes or on a Dask cluster.  ``fn`` must be a module-level
+function and ``arg`` picklable (they travel to other processes).
+
+* :class:`SerialExecutor`: runs each task when submitted (a failure is kept in its future).
+* :class:`PoolExecutor`: ``concurrent.futures.ProcessPoolExecutor`` in a ``forkserver`` (or
+  ``spawn``) context — no fork of a parent that may hold threads or a ROS context.
+* :class:`DaskExecutor`: ``dask.distributed`` — a ``LocalCluster`` of N one-thread worker
+  processes, or an existing scheduler by address, reached within a connect timeout.  Dask is
+  the optional extra ``track_twin[cluster]``; without it, one line says so.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import logging
+import multiprocessing
+from typing import Any, Callable, Iterable
+
+from ..core.errors import InputError
+
+__all__ = ["DaskExecutor", "Executor", "PoolExecutor", "SerialExecutor", "make_executor"]
+
+#: seconds to reach an existing Dask scheduler before giving up
+CONNECT_TIMEOUT_S = 5.0
+
+
+class Executor:
+    """The interface: ``submit``, ``wait_first``, ``close`` (and a context manager)."""
+
+    name = "executor"
+    workers = 1
+
+    def submit(self, fn: Callable[[Any], Any], arg: Any):  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def wait_first(self, futures: Iterable) -> tuple[set, set]:
+        """Block until at least one of ``futures`` is done: ``(done, not_done)``."""
+        done, not_done = cf.wait(set(futures), return_when=cf.FIRST_COMPLETED)
+        return set(done), set(not_done)
+
+    def close(self) -> None:
+        pass
+
+    def describe(self) -> str:
+        return f"{self.name}, {self.workers} worker{'s' if self.workers != 1 else ''}"
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class SerialExecutor(Executor):
+    """Every task in this process, when it is submitted."""
+
+    name = "serial"
+
+    def submit(self, fn, arg):
+        fut: cf.Future = cf.Future()
+        try:
+            fut.set_result(fn(arg))
+        except KeyboardInterrupt:
+            raise
+        except BaseException as exc:  # noqa: BLE001 - kept in the future, reported by the runner
+            fut.set_exception(exc)
+        return fut
+
+
+class PoolExecutor(Executor):
+    """``workers`` local processes (``concurrent.futures``, ``forkserver`` or ``spawn`` context)."""
+
+    name = "process pool"
+
+    def __init__(self, workers: int, context: str = "forkserver"):
+        if context not in ("forkserver", "spawn"):
+            raise InputError(f"process context must be forkserver or spawn, got {context!r}")
+        if context not in multiprocessing.get_all_start_methods():
+            context = "spawn"
+        self.workers = int(workers)
+        self._pool = cf.ProcessPoolExecutor(max_workers=self.workers,
+                                            mp_context=multiprocessing.get_context(context))
+
+    def submit(self, fn, arg):
+        return self._pool.submit(fn, arg)
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _import_dask():
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        raise InputError("Dask is not installed: pip install 'track_twin[cluster]' "
+                         "(dask and distributed) to run on a cluster") from None
+    return distributed
+
+
+class DaskExecutor(Executor):
+    """Tasks on Dask: a new ``LocalCluster`` of ``workers`` processes, or ``scheduler``'s cluster.
+
+    Parameters
+    ----------
+    workers : int
+        LocalCluster: worker processes (one thread each: a section is single-threaded).
+    scheduler : str, optional
+        Address of an existing scheduler (``tcp://host:8786``); refused in one line when it
+        cannot be reached within :data:`CONNECT_TIMEOUT_S`.
+    """
+
+    name = "dask"
+
+    def __init__(self, workers: int = 1, scheduler: str | None = None,
+                 connect_timeout_s: float = CONNECT_TIMEOUT_S):
+        distributed = _import_dask()
+        self._cluster = None
+        self.scheduler = scheduler
+        if scheduler is not None:
+            try:
+                self._client = distributed.Client(scheduler, timeout=connect_timeout_s,
+                                                  set_as_default=False)
+            except (OSError, TimeoutError, ValueError) as exc:
+                reason = str(exc).splitlines()[0][:160] if str(exc) else type(exc).__name__
+                raise InputError(f"cannot reach the Dask scheduler at {scheduler} within "
+                                 f"{connect_timeout_s:g} s: {reason}") from None
+            self.workers = len(self._client.scheduler_info().get("workers", {}))
+            self.name = f"dask scheduler {scheduler}"
+        else:
+            self.workers = int(workers)
+            self._cluster = distributed.LocalCluster(
+                n_workers=self.workers, threads_per_worker=1, processes=True,
+                dashboard_address=None, silence_logs=logging.ERROR,
+            )
+            self._client = distributed.Client(self._cluster, set_as_default=False)
+            self.name = "dask LocalCluster"
+        self._wait = distributed.wait
+
+    @property
+    def client(self):
+        return self._client
+
+    def submit(self, fn, arg):
+        # pure=False: a retry of the same section is a new task, not the failed one's result
+        return self._client.submit(fn, arg, pure=False)
+
+    def wait_first(self, futures):
+        with self._client.as_current():  # the client is not the process default
+            res = self._wait(list(futures), return_when="FIRST_COMPLETED")
+        return set(res.done), set(res.not_done)
+
+    def close(self) -> None:
+        try:
+            self._client.close()
+        finally:
+            if self._cluster is not None:
+                self._cluster.close()
+
+
+def make_executor(workers: int = 1, *, dask: bool = False, scheduler: str | None = None) -> Executor:
+    """The executor of the command line's ``--workers N [--dask | --scheduler ADDRESS]``."""
+    if scheduler is not None or dask:
+        return DaskExecutor(workers, scheduler)
+    if workers <= 1:
+        return SerialExecutor()
+    return PoolExecutor(workers)
