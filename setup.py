@@ -62,6 +62,8 @@ setup(
         "test": ["pytest", "hypothesis", "rosbags", "mcap-ros2-support", "pymcap-cli", "websockets"],
         # the live bridge (track-twin run --live, live_bridge): the Foxglove WebSocket server
         "live": ["foxglove-sdk>=0.30"],
+        # track-twin line predict --dask / --scheduler: sections on a Dask cluster
+        "cluster": ["dask>=2024.1", "distributed>=2024.1"],
     },
     zip_safe=False,
     maintainer="track_twin developers",
