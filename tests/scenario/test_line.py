@@ -99,6 +99,14 @@ def test_rerun_skips_finished_sections_and_a_failure_is_retried_then_reported(sm
     path = write_segments_csv(tmp_path / "segments.csv", rows)
     head = path.read_text().splitlines()[0].split(",")
     assert tuple(head) == SEGMENT_COLUMNS
+    # the asset export's table, its schema's columns first (the line run adds its own at the end)
+    from track_twin.assets.conditions import SEGMENT_COLUMNS as ASSET_COLUMNS
+    from track_twin.assets.schema import load_schema, parse_csv
+
+    assert tuple(head[: len(ASSET_COLUMNS)]) == tuple(ASSET_COLUMNS)
+    std = "\n".join(",".join(line.split(",")[: len(ASSET_COLUMNS)]) for line in path.read_text().splitlines())
+    parsed = parse_csv(std + "\n", load_schema("segment_row"))
+    assert parsed[0]["line_id"] == rows[0]["line_id"] and parsed[0]["source"] == "predicted"
     assert [(r["km_from"], r["km_to"]) for r in rows] == [(1.0, 1.2)]  # segments on the line's chainage, not the sections'
     assert all(r["sd_d1_mm"] > 0 and r["settlement_max_mm"] > 0 for r in rows)
 

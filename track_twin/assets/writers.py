@@ -19,7 +19,7 @@ import json
 import os
 import tempfile
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any, Iterable, Mapping, Sequence
 
 from ..core.errors import InputError
 from .conditions import EXCEPTION_COLUMNS, MAINTENANCE_COLUMNS, SEGMENT_COLUMNS
@@ -57,9 +57,11 @@ def _csv(rows: Iterable[Mapping[str, Any]], columns: list[str]) -> str:
     return buf.getvalue()
 
 
-def segments_csv(rows: Iterable[Mapping[str, Any]]) -> str:
-    """Text of segments.csv (columns :data:`~track_twin.assets.conditions.SEGMENT_COLUMNS`)."""
-    return _csv(rows, SEGMENT_COLUMNS)
+def segments_csv(rows: Iterable[Mapping[str, Any]], extra: Sequence[str] = ()) -> str:
+    """Text of segments.csv (columns :data:`~track_twin.assets.conditions.SEGMENT_COLUMNS`, then
+    the ``extra`` columns a producer adds at the end, e.g. the line run's deterministic
+    cycles to the limits)."""
+    return _csv(rows, [*SEGMENT_COLUMNS, *extra])
 
 
 def exceptions_csv(rows: Iterable[Mapping[str, Any]]) -> str:
@@ -72,7 +74,7 @@ def maintenance_csv(rows: Iterable[Mapping[str, Any]]) -> str:
     return _csv(rows, MAINTENANCE_COLUMNS)
 
 
-def write_segments_csv(rows: Iterable[Mapping[str, Any]], path: str | Path) -> Path:
+def write_segments_csv(rows: Iterable[Mapping[str, Any]], path: str | Path, extra: Sequence[str] = ()) -> Path:
     """Write a segment condition table to ``path`` (complete or not at all).
 
     Parameters
@@ -83,9 +85,11 @@ def write_segments_csv(rows: Iterable[Mapping[str, Any]], path: str | Path) -> P
         :func:`~track_twin.assets.conditions.from_prediction`.
     path
         The CSV file; its directory must exist.
+    extra
+        Further columns after the standard ones (their values in the rows).
     """
     p = Path(path)
-    write_files(p.parent, {p.name: segments_csv(rows)})
+    write_files(p.parent, {p.name: segments_csv(rows, extra)})
     return p
 
 

@@ -11,7 +11,6 @@ along the chainage and :func:`segment_rows` gives the line-level table (one row 
 
 from __future__ import annotations
 
-import csv
 import datetime as _dt
 import os
 import time
@@ -22,17 +21,22 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ..assets import writers as assets_writers
+from .. import __version__
+from ..assets.conditions import SEGMENT_COLUMNS as ASSET_SEGMENT_COLUMNS, config_hash, recommend
 from ..core.en13848 import segment_sd, severity_of
 from ..core.settlement_loop.records import crossing_cycles
 from .executors import Executor
 from .line import LineSpec, SectionSpec, run_section
 
-__all__ = ["LineRun", "SEGMENT_COLUMNS", "merge_line", "run_line", "segment_rows", "write_segments_csv"]
+__all__ = ["LINE_COLUMNS", "LineRun", "SEGMENT_COLUMNS", "merge_line", "run_line", "segment_rows", "write_segments_csv"]
 
 #: columns of segments.csv, in the condition table's names (the last one is this table's own)
-SEGMENT_COLUMNS = ("line", "track", "km_from", "km_to", "source", "date", "load_cycles", "sd_d1_mm",
-                   "sd_d2_mm", "d1_max_mm", "d1_max_km", "quality_class", "cycles_to_al", "cycles_to_il",
-                   "settlement_max_mm")
+#: Columns the line run adds after the asset export's (:data:`track_twin.assets.conditions.
+#: SEGMENT_COLUMNS`): the prediction's own cycles to the limits (deterministic, so not the
+#: forecast's 5/50/95 % columns) and the largest settlement in the segment.
+LINE_COLUMNS = ("cycles_to_al", "cycles_to_il", "settlement_max_mm")
+SEGMENT_COLUMNS = (*ASSET_SEGMENT_COLUMNS, *LINE_COLUMNS)
 
 
 @dataclass
@@ -208,37 +212,27 @@ def segment_rows(line: LineSpec, results: dict[int, dict]) -> list[dict[str, Any
         d1max = float(abs(m["d1_m"][k]))
         cls = severity_of(d1max, SimpleNamespace(al_m=worst["al_m"], il_m=worst["il_m"], ial_m=worst["ial_m"]))
         rows.append({
-            "line": line.name, "track": line.track, "km_from": a / 1000.0, "km_to": b / 1000.0,
-            "source": "prediction" if seg.complete else "prediction (partial segment)",
+            "line_id": line.name, "track_id": line.track, "km_from": a / 1000.0, "km_to": b / 1000.0,
+            "covered_km_from": max(a, float(m["grid_m"][g][0])) / 1000.0,
+            "covered_km_to": min(b, float(m["grid_m"][g][-1])) / 1000.0,
+            "source": "predicted",
             "date": min((_date(r) for r in inside), default=""),
             "load_cycles": min(r["load_cycles"] for r in inside),
             "sd_d1_mm": seg.sd_m * 1e3, "sd_d2_mm": sd2.get(a, float("nan")) * 1e3,
             "d1_max_mm": d1max * 1e3, "d1_max_km": float(m["grid_m"][k]) / 1000.0,
             "quality_class": cls, "cycles_to_al": to["al"], "cycles_to_il": to["il"],
             "settlement_max_mm": float(np.max(m["tau_m"][s])) * 1e3 if s.any() else None,
+            "action": recommend(cls), "twin_version": __version__,
+            "config_hash": config_hash(*(sec.config for sec in line.sections if sec.index in results)),
+            "source_id": f"line {line.name} seed {line.seed}",
         })
     return rows
 
 
-def _cell(v) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, float):
-        return "" if not np.isfinite(v) else f"{v:.6g}"
-    return str(v)
-
-
 def write_segments_csv(path: str | Path, rows: list[dict]) -> Path:
-    """Write the segment table (:data:`SEGMENT_COLUMNS`) atomically; empty cells: not reached."""
-    p = Path(path)
-    tmp = p.with_name(f".{p.name}.{os.getpid()}.tmp")
-    with open(tmp, "w", newline="", encoding="utf-8") as f:
-        w = csv.writer(f)
-        w.writerow(SEGMENT_COLUMNS)
-        for r in rows:
-            w.writerow([_cell(r[c]) for c in SEGMENT_COLUMNS])
-    os.replace(tmp, p)
-    return p
+    """Write the segment table in the asset export's format (:data:`SEGMENT_COLUMNS`), complete
+    or not at all; empty cells: not reached, or not computed by a line run (the forecast's)."""
+    return assets_writers.write_segments_csv(rows, path, extra=LINE_COLUMNS)
 
 
 def line_figure(rows: list[dict], path: str | Path, title: str = "") -> Path:
