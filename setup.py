@@ -77,6 +77,7 @@ setup(
             "irregularity_monitor = track_twin.nodes.irregularity_monitor:main",
             "recorder = track_twin.nodes.recorder:main",
             "player = track_twin.nodes.player:main",
+            "comparison = track_twin.nodes.comparison:main",
             "live_bridge = track_twin.live.bridge:main",
         ],
     },

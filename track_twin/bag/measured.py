@@ -37,7 +37,8 @@ from .reader import BagReader
 from .types import message_class
 from .writer import BagWriter
 
-__all__ = ["FIELD_TOPICS", "MeasuredRun", "FieldTopic", "read_measured_bag", "write_measured_bag"]
+__all__ = ["FIELD_TOPICS", "MeasuredRun", "FieldTopic", "read_measured_bag", "sensor_passage_of_msg", "survey_of_msg",
+           "write_measured_bag"]
 
 
 @dataclass(frozen=True)
@@ -163,12 +164,32 @@ class MeasuredRun:
     events: TrainEvents
 
 
-def _survey_of(msg) -> Survey:
+def survey_of_msg(msg) -> Survey:
+    """The :class:`~track_twin.field.survey.Survey` of a ``TrackSurvey`` message."""
     date = dt.date.fromisoformat(msg.date) if msg.date else None
     left = np.asarray(msg.left_level_m, dtype=float) if len(msg.left_level_m) else None
     right = np.asarray(msg.right_level_m, dtype=float) if len(msg.right_level_m) else None
     return Survey(np.asarray(msg.chainage_m, dtype=float), left, right, date=date, line_id=msg.line_id,
                   track_id=msg.track_id, step_m=msg.step_m, source=msg.source)
+
+
+def sensor_passage_of_msg(msg, index: int) -> tuple[SensorTable, SensorPassage]:
+    """The sensor table and the passage (numbered ``index``) of a ``WaysideSensors`` message.
+
+    Raises
+    ------
+    BagError
+        Units that are not SI, or a sample count that does not match the sensors.
+    """
+    sens = tuple(Sensor(i, c, q, u) for i, c, q, u in zip(msg.sensor_id, msg.chainage_m, msg.quantity, msg.unit))
+    if any(u not in _SI_UNITS for u in msg.unit):
+        raise BagError(f"sensor units {list(msg.unit)} are not all SI")
+    n, k = len(sens), int(msg.n_samples)
+    if n == 0 or len(msg.samples) != n * k:
+        raise BagError(f"passage {msg.passage}: {len(msg.samples)} samples for {n} sensors x {k}")
+    samples = np.asarray(msg.samples, dtype=float).reshape(n, k)
+    stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+    return SensorTable(sens), SensorPassage(int(index), _time(stamp), msg.sample_rate_hz, samples)
 
 
 def read_measured_bag(
@@ -204,21 +225,17 @@ def read_measured_bag(
             msg = m.decode()
             stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
             if m.topic == SURVEY.name:
-                surveys.append(_survey_of(msg))
+                surveys.append(survey_of_msg(msg))
             elif m.topic == SENSORS.name:
-                sens = tuple(
-                    Sensor(i, c, q, u) for i, c, q, u in zip(msg.sensor_id, msg.chainage_m, msg.quantity, msg.unit)
-                )
-                if any(u not in _SI_UNITS for u in msg.unit):
-                    raise BagError(f"{bag_dir}: sensor units {list(msg.unit)} are not all SI")
-                this = SensorTable(sens)
+                try:
+                    this, passage = sensor_passage_of_msg(msg, len(passages))
+                except BagError as exc:
+                    raise BagError(f"{bag_dir}: {exc}") from None
                 if table is None:
                     table = this
                 elif this.sensors != table.sensors:
                     raise BagError(f"{bag_dir}: the sensors of passage {msg.passage} differ from the first passage's")
-                n = len(sens)
-                samples = np.asarray(msg.samples, dtype=float).reshape(n, int(msg.n_samples))
-                passages.append(SensorPassage(len(passages), _time(stamp), msg.sample_rate_hz, samples))
+                passages.append(passage)
             else:
                 events.append(TrainEvent(_time(stamp), msg.train_type, msg.speed_m_s, msg.axle_position_m,
                                          msg.static_axle_load_n))

@@ -36,7 +36,7 @@ from .reader import BagReader
 from .types import message_class
 from .writer import BagWriter
 
-__all__ = ["PREDICTION_TOPICS", "ReplayRecorder"]
+__all__ = ["PREDICTION_TOPICS", "ReplayRecorder", "comparison_array", "passage_statuses", "survey_statuses"]
 
 PREDICTION_TOPICS = {
     "/replay/geometry": ("track_twin_msgs/msg/TrackGeometry", "transient_local", 1),
@@ -44,6 +44,45 @@ PREDICTION_TOPICS = {
     "/replay/survey": ("track_twin_msgs/msg/TrackSurvey", "transient_local", 16),
     "/replay/comparison": ("diagnostic_msgs/msg/DiagnosticArray", "volatile", 100),
 }
+
+
+def passage_statuses(c) -> list[tuple[str, str, dict]]:
+    """``(name, hardware_id, values)`` of a passage comparison
+    (:class:`~track_twin.field.compare.PassageComparison`): one per sensor, peak and RMS error
+    (the sensor's SI unit) and the alignment lag (s)."""
+    return [(f"passage {c.passage}: {s.sensor_id}", s.sensor_id, {
+        "quantity": s.quantity, "unit": s.unit, "peak_measured": s.peak_measured,
+        "peak_predicted": s.peak_predicted, "peak_error": s.peak_error, "rms_error": s.rms_error,
+        "n_samples": s.n_samples, "lag_s": c.lag_s}) for s in c.sensors]
+
+
+def survey_statuses(c, offset_m: float) -> list[tuple[str, str, dict]]:
+    """The one ``(name, hardware_id, values)`` of a survey comparison
+    (:class:`~track_twin.field.compare.SurveyComparison`): registration offset, D1 max, D1
+    correlation and, per segment ``k``, its start and the measured and predicted SD of D1 (m)."""
+    vals = {"offset_m": offset_m, "d1_max_measured_m": c.d1_max_measured_m,
+            "d1_max_predicted_m": c.d1_max_predicted_m, "d1_correlation": c.d1_correlation}
+    for k, (a, m, p_, e) in enumerate(zip(c.segment_start_m, c.sd_measured_m, c.sd_predicted_m, c.sd_relative_error)):
+        vals.update({f"segment_{k}_start_m": a, f"segment_{k}_sd_measured_m": m,
+                     f"segment_{k}_sd_predicted_m": p_, f"segment_{k}_sd_relative_error": e})
+    return [(f"survey {c.date}", "survey", vals)]
+
+
+def comparison_array(stats, ns: int, prefix: str = "replay", frame_id: str = "line"):
+    """A ``diagnostic_msgs/DiagnosticArray`` of ``stats`` (:func:`passage_statuses`,
+    :func:`survey_statuses`) stamped ``ns``; floats as ``repr`` (they read back exactly)."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    arr = DiagnosticArray()
+    arr.header.stamp.sec, arr.header.stamp.nanosec = ns // 10**9, ns % 10**9
+    arr.header.frame_id = frame_id
+    for name, hw, vals in stats:
+        st = DiagnosticStatus(level=DiagnosticStatus.OK, name=f"{prefix}: {name}", hardware_id=hw,
+                              message="predicted - measured")
+        st.values = [KeyValue(key=k, value=repr(float(v)) if isinstance(v, (float, np.floating)) else str(v))
+                     for k, v in vals.items()]
+        arr.status.append(st)
+    return arr
 
 
 class ReplayRecorder:
@@ -93,12 +132,7 @@ class ReplayRecorder:
 
             pred = SensorPassage(p.index, p.start, p.sample_rate_hz, np.asarray(payload["prediction"], dtype=float))
             self._put("/replay/sensors", sensors_msg(pred, payload["table"]), ns)
-            c = payload["comparison"]
-            stats = [(f"passage {c.passage}: {s.sensor_id}", s.sensor_id, {
-                "quantity": s.quantity, "unit": s.unit, "peak_measured": s.peak_measured,
-                "peak_predicted": s.peak_predicted, "peak_error": s.peak_error, "rms_error": s.rms_error,
-                "n_samples": s.n_samples, "lag_s": c.lag_s}) for s in c.sensors]
-            self._put("/replay/comparison", self._diag(stats, ns), ns)
+            self._put("/replay/comparison", comparison_array(passage_statuses(payload["comparison"]), ns), ns)
         elif kind == "survey":
             s = message_class(PREDICTION_TOPICS["/replay/survey"][0])()
             _stamp(s, ns)
@@ -109,28 +143,9 @@ class ReplayRecorder:
             if len(s.chainage_m) > 1:
                 s.step_m = float(s.chainage_m[1] - s.chainage_m[0])
             self._put("/replay/survey", s, ns)
-            vals = {"offset_m": payload["offset_m"], "d1_max_measured_m": c.d1_max_measured_m,
-                    "d1_max_predicted_m": c.d1_max_predicted_m, "d1_correlation": c.d1_correlation}
-            for k, (a, m, p_, e) in enumerate(zip(c.segment_start_m, c.sd_measured_m, c.sd_predicted_m, c.sd_relative_error)):
-                vals.update({f"segment_{k}_start_m": a, f"segment_{k}_sd_measured_m": m,
-                             f"segment_{k}_sd_predicted_m": p_, f"segment_{k}_sd_relative_error": e})
-            self._put("/replay/comparison", self._diag([(f"survey {c.date}", "survey", vals)], ns), ns)
+            self._put("/replay/comparison", comparison_array(survey_statuses(c, payload["offset_m"]), ns), ns)
         else:  # pragma: no cover - the replay emits only the kinds above
             raise ValueError(kind)
-
-    def _diag(self, stats, ns: int):
-        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-
-        arr = DiagnosticArray()
-        arr.header.stamp.sec, arr.header.stamp.nanosec = ns // 10**9, ns % 10**9
-        arr.header.frame_id = "line"
-        for name, hw, vals in stats:
-            st = DiagnosticStatus(level=DiagnosticStatus.OK, name=f"replay: {name}", hardware_id=hw,
-                                  message="predicted - measured")
-            st.values = [KeyValue(key=k, value=repr(float(v)) if isinstance(v, (float, np.floating)) else str(v))
-                         for k, v in vals.items()]
-            arr.status.append(st)
-        return arr
 
     def finish(self) -> None:
         """Copy the measured messages after the last prediction (a replay that completed)."""

@@ -50,7 +50,7 @@ from ..field.survey import Survey
 from .config import section
 from .prediction import PredictionSetup, build_prediction
 
-__all__ = ["ReplayModel", "ReplayResult", "model_from_config", "model_from_truth", "replay"]
+__all__ = ["ReplayModel", "ReplayResult", "model_from_config", "model_from_truth", "replay", "survey_offset"]
 
 #: Required topics of a measured bag for a replay.
 REQUIRED_TOPICS = ("/field/survey", "/field/train_events")
@@ -175,6 +175,25 @@ def _survey_level(survey: Survey, offset_m: float, origin_m: float, grid: np.nda
     return np.interp(grid, x, z)
 
 
+def survey_offset(ref: Survey, survey: Survey, *, rail: str = "mean", search_m: float = 5.0) -> tuple[float, str]:
+    """The chainage offset (m) that lines ``survey`` up with the reference survey ``ref``, as the
+    replay registers every survey after the first, and a note ('' if none) when the correlation
+    is too weak to rule out unrelated profiles.
+
+    The surveys are of the twin's own section, so a short section's weak significance (4 sigma
+    of unrelated profiles can exceed 1 over 90 m) is no reason to refuse: the 0.5 floor of
+    :func:`~track_twin.field.registration.register` stays, and the weak case is reported.
+    """
+    reg = register(ref, survey, rail=rail, search_m=search_m,
+                   min_overlap_m=min(100.0, 0.5 * (ref.end_m - ref.start_m)), null_z=0.0)
+    offset = float(reg.offset_m)
+    note = ""
+    if reg.correlation < NULL_Z * reg.null_sd:
+        note = (f"registered {offset:+.3f} m at D1 correlation {reg.correlation:.2f}, below the "
+                f"{NULL_Z * reg.null_sd:.2f} that would rule out unrelated profiles over this short section")
+    return offset, note
+
+
 def replay(
     run,
     model: ReplayModel,
@@ -264,16 +283,9 @@ def replay(
             if survey_i == 0:
                 offset = 0.0
             else:
-                # the surveys are of the twin's own section, so a short section's weak significance
-                # (4 sigma of unrelated profiles can exceed 1 over 90 m) is no reason to refuse:
-                # the 0.5 floor stays, and the correlation and its 4-sigma threshold are reported
-                reg = register(ref, s, rail=rail, search_m=search_m,
-                               min_overlap_m=min(100.0, 0.5 * (ref.end_m - ref.start_m)), null_z=0.0)
-                offset = float(reg.offset_m)
-                if reg.correlation < NULL_Z * reg.null_sd:
-                    res.notes.append(f"survey {survey_i + 1} registered {offset:+.3f} m at D1 correlation "
-                                     f"{reg.correlation:.2f}, below the {NULL_Z * reg.null_sd:.2f} that would rule out "
-                                     f"unrelated profiles over this short section")
+                offset, note = survey_offset(ref, s, rail=rail, search_m=search_m)
+                if note:
+                    res.notes.append(f"survey {survey_i + 1} {note}")
             level = level_of(tau_now)
             cmp = compare_survey(s, origin + grid, level, rail=rail, offset_m=offset,
                                  quality=scn.quality, speed_kmh=setup.line_speed_kmh)
