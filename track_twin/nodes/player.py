@@ -139,7 +139,7 @@ class PlayerConfig(Config):
 
     SECTION = "player"
     bag: str = param("", unit="-", doc="bag directory or .mcap file to play (required)")
-    rate: float = param(1.0, unit="-", doc="speed factor on the recorded log times; 0 = as fast as possible", ge=0.0, le=1000.0)
+    rate: float = param(1.0, unit="-", doc="speed factor on the recorded log times; 0 = as fast as possible (a measured year plays in seconds at 1e6)", ge=0.0, le=1e9)
     start_offset_s: float = param(0.0, unit="s", doc="start this far (log time) after the bag's first message", ge=0.0)
     duration_s: float | None = param(None, unit="s", doc="play this much log time from the offset (default: to the end)", gt=0.0)
     loop: bool = param(False, unit="-", doc="play the window again and again (until Ctrl-C)")

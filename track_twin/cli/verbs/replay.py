@@ -20,8 +20,10 @@ DESCRIPTION = (
     "compared (peak and RMS error per sensor, time-aligned), at each survey the geometry (SD of D1 "
     "per segment, D1 max, D1 correlation after registration). --assimilate resets the twin's "
     "geometry to each survey. Writes DIR/bag (the measured topics and the predictions side by "
-    "side), DIR/replay.json and figures. Runs in one process (not through the ROS graph); Ctrl-C "
-    "keeps what was computed."
+    "side), DIR/replay.json and figures. Runs in one process; with --ros the engine's predictions "
+    "and the measured run are then played through the ROS graph (two players, the comparison node "
+    "computing the residuals live, the recorder into DIR/bag; --live serves it over Foxglove). "
+    "Ctrl-C keeps what was computed or recorded."
 )
 
 
@@ -40,7 +42,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="survey rail compared and assimilated (default mean)")
     parser.add_argument("--out", metavar="DIR", help="output directory, new or empty (default: BAG_replay)")
     parser.add_argument("--no-figures", action="store_true", help="skip the figures")
+    parser.add_argument("--ros", action="store_true",
+                        help="then play the measured run and the predictions through the ROS graph: players, "
+                        "comparison node (residuals live on /replay/residuals), recorder into DIR/bag; the "
+                        "engine's own bag goes to DIR/predictions")
+    parser.add_argument("--rate", type=float, default=None, metavar="R",
+                        help="with --ros: speed factor on the measured time (default: the run in "
+                        f"{ROS_PLAY_S:g} s of playback, longer to stay under {ROS_MAX_MSG_S:g} messages/s)")
+    from ...live.launch import add_live_arguments
+
+    add_live_arguments(parser)
     add_json(parser)
+
+
+#: Shortest playback of the measured run with --ros and no --rate (s).
+ROS_PLAY_S = 20.0
+#: Messages a second the default rate stays under: faster, the recorder misses train events
+#: (measured here: at rate 0 it kept 3 269 of 36 500 played in 1.3 s; at 1 825/s, 33 473).
+ROS_MAX_MSG_S = 800.0
 
 
 def _model(args):
@@ -73,6 +92,15 @@ def run(args: argparse.Namespace) -> int:
     check_output_dir(str(out), flag="--out")
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise InputError(f"--out {out} already exists and is not empty")
+    if not args.ros and (args.rate is not None or args.live):
+        raise InputError("--rate and --live need --ros (the one-process replay has no graph to play or watch)")
+    if args.rate is not None and not (args.rate > 0 and args.rate < 1e9):
+        raise InputError(f"--rate must be > 0 and < 1e9, got {args.rate:g}")
+    live = {}
+    if args.ros:
+        from ...live.launch import live_children
+
+        live = live_children(args)  # {} without --live; the extra and the ports checked before anything runs
     model = _model(args)
     measured = read_measured_bag(bag, require=REQUIRED_TOPICS)
     t_read = time.perf_counter() - t0
@@ -85,7 +113,8 @@ def run(args: argparse.Namespace) -> int:
 
     result_holder = {}
     interrupted = False
-    rec = ReplayRecorder(bag, out / "bag")
+    engine_bag = out / ("predictions" if args.ros else "bag")
+    rec = ReplayRecorder(bag, engine_bag)
     try:
         try:
             result = replay(measured, model, assimilate=args.assimilate, increments=args.increments, rail=args.rail,
@@ -99,16 +128,25 @@ def run(args: argparse.Namespace) -> int:
     counts = dict(rec.counts)
     if interrupted:
         (out / "replay.json").write_text(to_json({"complete": False, "stopped": "interrupted (SIGINT)",
-                                                  "bag": str(out / "bag"), "topics": counts}) + "\n")
-        sys.stderr.write(f"track-twin replay: interrupted; {out / 'bag'} keeps the {sum(counts.values())} messages "
+                                                  "bag": str(engine_bag), "topics": counts}) + "\n")
+        sys.stderr.write(f"track-twin replay: interrupted; {engine_bag} keeps the {sum(counts.values())} messages "
                          "recorded so far\n")
         raise KeyboardInterrupt
     result = result_holder["r"]
+    graph = None
+    if args.ros:
+        graph = _run_graph(args, bag, engine_bag, out, measured, live, progress)
+        if graph["code"] != 0:
+            (out / "replay.json").write_text(to_json({**result.to_dict(), "complete": False, "graph": graph,
+                                                      "predictions": str(engine_bag)}) + "\n")
+            return graph["code"]
     figures = [] if args.no_figures else __import__(
         "track_twin.scenario.replay_figures", fromlist=["replay_figures"]).replay_figures(result, measured, out, model.band_m)
     wall = time.perf_counter() - t0
     report = {**result.to_dict(), "bag": str(out / "bag"), "topics": counts, "figures": figures,
               "measured_bag": str(bag), "wall_time_s": wall, "read_time_s": t_read}
+    if graph is not None:
+        report.update({"predictions": str(engine_bag), "graph": graph})
     (out / "replay.json").write_text(to_json(report) + "\n")
     lines = [f"replayed {bag} against the {result.model} model{' (assimilating the surveys)' if args.assimilate else ''}: "
              f"{len(measured.events):,} trains, N = {result.cycles:,.0f} cycles in {len(result.blocks)} blocks, "
@@ -123,12 +161,97 @@ def run(args: argparse.Namespace) -> int:
             + f" measured/predicted, D1 max {1e3 * s.d1_max_measured_m:.2f}/{1e3 * s.d1_max_predicted_m:.2f} mm, "
             f"correlation {s.d1_correlation:.3f}, offset {o:+.3f} m")
     lines += [f"  note: {n}" for n in result.notes]
-    lines.append(f"  bag:       {out / 'bag'}/ ({sum(counts.values())} messages: " + ", ".join(
-        f"{v} on {k}" for k, v in sorted(counts.items())) + ")")
+    lines.append(f"  {'predictions' if graph else 'bag'}:{'' if graph else '      '} {engine_bag}/ "
+                 f"({sum(counts.values())} messages: " + ", ".join(f"{v} on {k}" for k, v in sorted(counts.items())) + ")")
+    if graph is not None:
+        lines.append(f"  graph bag:   {out / 'bag'}/ ({sum(graph['topics'].values())} messages: " + ", ".join(
+            f"{v} on {k}" for k, v in sorted(graph["topics"].items())) + f"); played at rate {graph['rate']:g} "
+            f"in {graph['timings'].get('loop_s', 0.0):.1f} s; residuals of the graph = the engine's: "
+            f"{'yes' if graph['residuals_match'] else 'NO'}")
+        lines += [f"  graph note: {n}" for n in graph["notes"]]
     lines.append(f"  report:    {out / 'replay.json'}" + (f"; figures {', '.join(figures)}" if figures else ""))
     lines.append(f"  wall time: {wall:.1f} s (reading the bag {t_read:.1f} s)")
     emit(args, report, lines)
     return 0
+
+
+def _run_graph(args, bag: Path, engine_bag: Path, out: Path, measured, live: dict, progress) -> dict:
+    """Play the measured bag and the engine's predictions through the ROS graph
+    (:class:`~track_twin.nodes.replay_launcher.ReplayGraphLauncher`) into ``out/bag``; returns
+    its outcome, the recorded counts and whether the recorded residuals are the engine's."""
+    from ...bag.reader import BagReader
+    from ...nodes.replay_launcher import ReplayGraphLauncher
+    from ...ros_env import ros_env
+
+    with BagReader(bag) as r:
+        span_s = max((r.end_ns - r.start_ns) / 1e9, 1e-3)
+        n_msgs = sum(t.message_count for t in r.topics.values())
+    rate = args.rate if args.rate is not None else span_s / max(ROS_PLAY_S, n_msgs / ROS_MAX_MSG_S)
+    notes = []
+    if n_msgs * rate / span_s > ROS_MAX_MSG_S:
+        notes.append(f"{n_msgs * rate / span_s:,.0f} messages/s at rate {rate:g}: above ~{ROS_MAX_MSG_S:,.0f} the "
+                     "recorder may miss train events")
+    live_args = {n: cmd + ["-p", "all_topics:=true"] for n, cmd in live.items()}
+    launcher = ReplayGraphLauncher(bag, engine_bag, rate, str(Path(args.config).resolve()) if args.config else None,
+                                   out / "bag", out / "logs", ros_env(), extra_children=live_args,
+                                   extra_waits={n: ("replay/residuals",) for n in live_args},
+                                   timeout_s=max(60.0, 3.0 * span_s / rate + 30.0))
+    if live:
+        from ...live.launch import live_urls
+
+        launcher.say(live_urls(args))
+    outcome = launcher.run()
+    info = {"code": outcome.code, "reason": outcome.reason, "rate": rate, "run_id": outcome.run_id,
+            "timings": outcome.timings, "notes": notes, "topics": {}, "residuals_match": False}
+    bag_out = out / "bag" if (out / "bag" / "metadata.yaml").is_file() else outcome.recovered
+    if bag_out is not None and Path(bag_out).exists():
+        with BagReader(bag_out) as r:
+            info["topics"] = {n: t.message_count for n, t in r.topics.items()}
+        info["residuals_match"] = residuals_match(engine_bag, bag_out)
+        with BagReader(bag) as r:
+            for n, t in r.topics.items():
+                got = info["topics"].get(n, 0)
+                if got != t.message_count:
+                    notes.append(f"{n}: {got:,} of the {t.message_count:,} measured messages recorded")
+    if outcome.code != 0:
+        progress(f"graph stopped: {outcome.reason}; {bag_out} keeps the "
+                 f"{sum(info['topics'].values())} messages recorded so far")
+    return info
+
+
+def residuals_match(engine_bag, graph_bag, rtol: float = 1e-12) -> bool:
+    """Whether every residual the graph recorded (``/replay/residuals``) equals the engine's of
+    the same passage or survey (``/replay/comparison``) within ``rtol`` (the same arrays through
+    the same functions: they agree to the last bit; the tolerance only spares the text form)."""
+    from ...bag.reader import BagReader
+
+    def table(path, topic):
+        out = {}
+        with BagReader(path) as r:
+            if topic not in r.topics:
+                return out
+            for m in r.messages([topic]):
+                for st in m.decode().status:
+                    out[st.name.partition(": ")[2]] = {kv.key: kv.value for kv in st.values}
+        return out
+
+    engine, graph = table(engine_bag, "/replay/comparison"), table(graph_bag, "/replay/residuals")
+    if not graph or set(graph) - set(engine):
+        return False
+    for name, vals in graph.items():
+        ref = engine[name]
+        if set(vals) != set(ref):
+            return False
+        for k, v in vals.items():
+            try:
+                a, b = float(v), float(ref[k])
+            except ValueError:
+                if v != ref[k]:
+                    return False
+                continue
+            if not (a == b or abs(a - b) <= rtol * max(abs(a), abs(b))):
+                return False
+    return True
 
 
 def _fmt(s) -> str:
