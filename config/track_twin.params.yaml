@@ -37,6 +37,16 @@ irregularity_monitor:
     traffic_rate: .nan         # [axles/day] read-only: NaN = prediction.traffic_rate; another value is refused
     start_date: ""             # read-only: "" = prediction.start_date (none: no dates); another value is refused
     trend_window: 2            # geometries in the least-squares D1 trend
+    survey_rail: mean          # rail of a measured survey (field/survey) judged: left | right | mean
+    survey_segment_origin_m: .nan  # [m] chainage of the survey segments' origin; NaN = the first survey's first chainage rounded down to 200 m
+    survey_max_gap_m: 4.0      # [m] longest gap of a measured survey interpolated
+    diagnostics_period_s: 1.0  # [s] heartbeat on diagnostics; 0 = none
+comparison:
+  ros__parameters:
+    config_file: ""
+    rail: mean                 # survey rail compared: left | right | mean
+    search_m: 5.0              # [m] registration search range of a survey against the first
+    max_lag_s: 0.02            # [s] largest time shift searched to align a passage
     diagnostics_period_s: 1.0  # [s] heartbeat on diagnostics; 0 = none
 recorder:
   ros__parameters:

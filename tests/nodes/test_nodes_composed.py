@@ -140,6 +140,7 @@ def test_paper_yaml_is_the_default_scenario():
 def test_params_file_names_every_declared_parameter():
     """config/track_twin.params.yaml holds exactly each node's parameters (a typo would be
     silently ignored by ROS, so the test checks it)."""
+    from track_twin.nodes.comparison import ComparisonParams
     from track_twin.nodes.irregularity_monitor import MonitorParams
     from track_twin.nodes.player import PlayerConfig
     from track_twin.nodes.recorder import RecorderConfig
@@ -149,7 +150,7 @@ def test_params_file_names_every_declared_parameter():
 
     params = yaml.safe_load((ROOT / "config" / "track_twin.params.yaml").read_text())
     tables = {"settlement_accumulator": AccumulatorParams, "train_passage": TrainPassageParams,
-              "track_response": ResponseParams, "irregularity_monitor": MonitorParams}
+              "track_response": ResponseParams, "irregularity_monitor": MonitorParams, "comparison": ComparisonParams}
     assert set(params) == {*tables, "recorder", "player"}
     common = {"diagnostics_period_s"}  # declared by every node's DiagnosticsPublisher
     for node, cls in tables.items():

@@ -12,6 +12,15 @@ the start date: the same config gives the same bag on any day).  Publishes ``tra
 (latched) and ``/diagnostics``: one status per segment (OK / WARN at AL / ERROR at IL or IAL)
 and ``irregularity_monitor: quality``.
 
+A measured survey on ``field/survey`` (``TrackSurvey``, as a measured-run bag plays it) is judged
+on segments of the line's chainage (:func:`~track_twin.field.survey_quality.survey_quality`:
+``[origin + k·200 m, ...)``, origin the parameter ``survey_segment_origin_m``, or by default the
+first survey's first chainage rounded down to 200 m, kept for every later survey, so every
+survey of the section is judged on the same segments — one that starts a little before the
+origin gets a partial segment more; gaps up to ``survey_max_gap_m`` interpolated) and published on ``field/quality`` (``source`` = ``measured``, stamped with the survey's
+date, ``segment_start_m`` in chainage; latched, depth 16) with a ``survey`` status that also holds
+the SD of D2 (25-70 m) per segment.  It does not enter the D1 history of the predictions.
+
 Run: ``irregularity_monitor --ros-args -p config_file:=config/paper.yaml`` (the traffic rate and the
 start date are the config's ``prediction.traffic_rate`` and ``prediction.start_date``, shared by
 the whole graph).
@@ -19,6 +28,7 @@ the whole graph).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 from dataclasses import dataclass
@@ -36,7 +46,7 @@ from .common import graph_setting, header, load_setup, node_main, publisher_qos,
 from .diagnostics import DiagnosticsPublisher, Level
 from .params import ConfigParameters
 
-__all__ = ["IrregularityMonitorNode", "MonitorParams", "limit_cycles", "main"]
+__all__ = ["IrregularityMonitorNode", "MonitorParams", "limit_cycles", "main", "segment_verdicts"]
 
 _LEVEL = {"ok": Level.OK, "alert": Level.WARN, "intervention": Level.ERROR, "immediate_action": Level.ERROR}
 
@@ -50,6 +60,9 @@ class MonitorParams(Config):
     traffic_rate: float | None = param(None, unit="axles/day", doc="read-only: prediction.traffic_rate of the config (dates); a different value is refused", gt=0.0)
     start_date: str | None = param(None, unit="-", doc="read-only: prediction.start_date of the config (date of N = 0); a different value is refused")
     trend_window: int = param(2, unit="-", doc="geometries in the least-squares D1 trend", ge=2, le=100000)
+    survey_rail: str = param("mean", unit="-", doc="rail of a measured survey judged", choices=("left", "right", "mean"))
+    survey_segment_origin_m: float | None = param(None, unit="m", doc="chainage where the segments of the measured surveys start (default: the first survey's first chainage rounded down to the segment length)")
+    survey_max_gap_m: float = param(4.0, unit="m", doc="longest gap of a measured survey interpolated (missing samples or rows; as the replay's comparison)", gt=0.0, le=100.0)
 
 
 def limit_cycles(cycles: list[float], d1: list[float], limit_m: float, trend: float) -> float:
@@ -61,6 +74,18 @@ def limit_cycles(cycles: list[float], d1: list[float], limit_m: float, trend: fl
     if math.isfinite(trend) and trend > 0.0:
         return float(cycles[-1] + (limit_m - d1[-1]) / trend)
     return math.nan
+
+
+def segment_verdicts(rep: Any) -> list[int]:
+    """VERDICT_* per segment of a quality report: the worst isolated defect peaking in it, ALERT
+    also when its SD reaches the SD alert limit."""
+    out = []
+    for s in rep.segments:
+        worst = max((CLASSES.index(d.severity) for d in rep.defects if s.start_m <= d.peak_x_m < s.end_m), default=0)
+        if s.sd_m >= rep.limits.sd_alert_m:
+            worst = max(worst, CLASSES.index("alert"))
+        out.append(worst)
+    return out
 
 
 class IrregularityMonitorNode(Node):
@@ -82,8 +107,18 @@ class IrregularityMonitorNode(Node):
         self._pub = self.create_publisher(TrackQuality, "track/quality", publisher_qos("track/quality", qos))
         self._sub = self.create_subscription(TrackGeometry, "track/geometry", self._on_geometry,
                                              publisher_qos("track/geometry", qos))
+        from track_twin_msgs.msg import TrackSurvey
+
+        self._field_pub = self.create_publisher(TrackQuality, "field/quality", publisher_qos("field/quality", qos))
+        from ..bag.measured import SURVEY
+        from .topics import TopicSpec, qos_profile
+
+        survey_qos = qos_profile(TopicSpec(SURVEY.name, SURVEY.type, "reliable", SURVEY.durability, SURVEY.depth, ""))
+        self._survey_sub = self.create_subscription(TrackSurvey, "field/survey", self._on_survey,
+                                                    (qos or {}).get("field/survey", survey_qos))
         self._diag = DiagnosticsPublisher(self)
         self.history: list[tuple[float, float]] = []  # (N, D1 max m) of the current run
+        self._survey_origin_m: float | None = None  # segment origin of the measured surveys
 
     def _on_geometry(self, geo: Any) -> None:
         if not same_run(self, geo):
@@ -102,6 +137,45 @@ class IrregularityMonitorNode(Node):
             self.history = []
         self.history.append((n, rep.d1_max_m))
         self._publish(geo, rep, speed)
+
+    def _on_survey(self, msg: Any) -> None:
+        from ..bag.measured import survey_of_msg
+        from ..field.survey_quality import default_origin_m, survey_quality
+
+        p = self._params.config
+        speed = p.line_speed_kmh or self.setup.line_speed_kmh
+        try:
+            cfg = dataclasses.replace(self.setup.base.quality, max_gap=p.survey_max_gap_m)
+            survey = survey_of_msg(msg)
+            origin = p.survey_segment_origin_m
+            if origin is None:  # the first survey's grid, kept: every survey on the same segments
+                if self._survey_origin_m is None:
+                    self._survey_origin_m = default_origin_m(survey, cfg.segment_length)
+                origin = self._survey_origin_m
+            sq = survey_quality(survey, cfg, speed, rails=(p.survey_rail,), origin_m=origin)
+        except TrackTwinError as exc:
+            self.get_logger().error(f"quality of survey {msg.date or '(no date)'} failed: {exc}")
+            self._diag.report("survey", Level.ERROR, f"survey {msg.date}: {exc}", {"date": msg.date})
+            return
+        rep = sq.reports[p.survey_rail]
+        lim = rep.limits
+        Q = self._Quality
+        q = Q(iteration=0, load_cycles=math.nan, source="measured", line_speed_m_s=speed / 3.6, speed_row=lim.row,
+              d1_max_m=rep.d1_max_m, d1_max_x_m=rep.d1_max_x_m, sd_max_m=rep.sd_max_m, alert_limit_m=lim.al_m,
+              intervention_limit_m=lim.il_m, immediate_action_limit_m=lim.ial_m, sd_alert_limit_m=lim.sd_alert_m,
+              quality_class=rep.quality_class, verdict=CLASSES.index(rep.quality_class),
+              message=f"survey {msg.date} ({p.survey_rail} rail): {rep.verdict}", d1_trend_m_per_cycle=math.nan,
+              cycles_to_alert_limit=math.nan, cycles_to_intervention_limit=math.nan)
+        header(self, q, msg.header.stamp)  # the survey's stamp: the state of the section it measured
+        q.segment_start_m = [s.start_m for s in rep.segments]
+        q.segment_sd_m = [s.sd_m for s in rep.segments]
+        q.segment_verdict = segment_verdicts(rep)
+        self._field_pub.publish(q)
+        values = {"date": msg.date, "rail": p.survey_rail, "segment_origin_m": sq.origin_m, "d1_max_m": rep.d1_max_m}
+        for k, (a, b) in enumerate(zip(rep.segments, rep.segments_d2)):
+            values.update({f"segment_{k}_start_m": a.start_m, f"segment_{k}_d1_sd_m": a.sd_m,
+                           f"segment_{k}_d2_sd_m": b.sd_m, f"segment_{k}_complete": a.complete})
+        self._diag.report("survey", _LEVEL[rep.quality_class], q.message, values)
 
     def trend(self) -> float:
         """Least-squares slope of D1 max against N over the last ``trend_window`` points (m/cycle)."""
@@ -124,13 +198,9 @@ class IrregularityMonitorNode(Node):
                            intervention_limit_m=lim.il_m, immediate_action_limit_m=lim.ial_m,
                            sd_alert_limit_m=lim.sd_alert_m, quality_class=rep.quality_class,
                            verdict=CLASSES.index(rep.quality_class), message=rep.verdict), geo.header.stamp)
-        seg_verdicts = []
+        seg_verdicts = segment_verdicts(rep)
         statuses = []
-        for i, s in enumerate(rep.segments):
-            worst = max((CLASSES.index(d.severity) for d in rep.defects if s.start_m <= d.peak_x_m < s.end_m), default=0)
-            if s.sd_m >= lim.sd_alert_m:
-                worst = max(worst, CLASSES.index("alert"))
-            seg_verdicts.append(worst)
+        for i, (s, worst) in enumerate(zip(rep.segments, seg_verdicts)):
             statuses.append(self._diag.status(
                 f"segment {i} ({s.start_m:g}-{s.end_m:g} m)", _LEVEL[CLASSES[worst]], CLASSES[worst],
                 {"sd_m": s.sd_m, "sd_alert_limit_m": lim.sd_alert_m, "iteration": geo.iteration,

@@ -41,6 +41,9 @@ TOPICS: tuple[TopicSpec, ...] = (
               "settlement after each increment of cycles, stop flag; by settlement_accumulator"),
     TopicSpec("track/quality", "track_twin_msgs/msg/TrackQuality", "reliable", "transient_local", 1,
               "EN 13848 quality, limits and predicted cycles to them; by irregularity_monitor"),
+    TopicSpec("field/quality", "track_twin_msgs/msg/TrackQuality", "reliable", "transient_local", 16,
+              "EN 13848 quality of each measured survey (field/survey) on 200 m segments of the line's "
+              "chainage; by irregularity_monitor (source \"measured\"; latched, every survey of a run)"),
     TopicSpec("vehicle/state", "track_twin_msgs/msg/VehicleState", "best_effort", "volatile", 10,
               "decimated live vehicle state for plots; by train_passage"),
     TopicSpec("diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "reliable", "volatile", 10,
