@@ -250,7 +250,7 @@ config:
   irregularity:
     seed: 1001
     line_speed_kmh: 300.0
-    scale_to: null
+    scale_to: ~
     scale_value: 0.0025
   passage:
     speed_m_s: 83.33333333333333

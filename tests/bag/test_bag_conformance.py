@@ -205,3 +205,10 @@ def test_old_string_form_is_still_read(sample_bag, capsys):
 
     with AnyReader([sample_bag], default_typestore=get_typestore(Stores.EMPTY)) as ar:
         assert len(list(ar.messages())) == 16
+
+
+def test_committed_field_run_has_qos_sequences():
+    field = ROOT / "bags" / "field_synthetic"
+    root = _compose((field / "metadata.yaml").read_text())
+    _check_info(_get(root, "rosbag2_bagfile_information"), expect_topics=3)
+    _check_info(_compose(_embedded(field / "field_synthetic_0.mcap")), expect_topics=3)
