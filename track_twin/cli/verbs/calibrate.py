@@ -1,0 +1,96 @@
+"""``track-twin calibrate``: a posterior of Guérin's law from registered surveys and their traffic."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from ...core.errors import InputError
+from ..api import add_config, add_json, check_output_dir, config_of, emit, to_json
+
+HELP = "calibrate Guérin's alpha and beta (and a per-sleeper factor, the noise) to surveys: a Bayesian posterior"
+DESCRIPTION = (
+    "calibrate: from two or more surveys of one section (a measured-run bag, or survey CSVs with "
+    "--traffic train events) a posterior of Guérin's alpha and beta (priors over the seed paper's "
+    "Table 1), of a factor on alpha per sleeper (smoothness prior), of the survey noise and of the "
+    "surveys' chainage offsets: the Laplace approximation at the maximum. The sleeper deflections "
+    "are computed once per survey interval on the measured geometry; the likelihood runs no passage. "
+    "Writes DIR/posterior.json (the summary and what `track-twin forecast` reads) and DIR/data.npz. "
+    "Exit 1 when the optimisation did not converge, unless --allow-unconverged."
+)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("inputs", nargs="+", metavar="BAG|SURVEY.csv",
+                        help="a measured-run bag (its /field/survey and /field/train_events), or two or more "
+                        "survey CSVs in date order (then --traffic)")
+    parser.add_argument("--traffic", metavar="FILE.csv", help="train events CSV (with survey CSVs)")
+    add_config(parser)
+    parser.add_argument("--cell-sleepers", type=int, default=1,
+                        help="adjacent sleepers sharing one factor on alpha (default 1: per sleeper)")
+    parser.add_argument("--samples", type=int, default=4000, help="posterior draws kept (default 4000)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the posterior draws (default 0)")
+    parser.add_argument("--allow-unconverged", action="store_true",
+                        help="write and print a posterior that did not converge (exit 0)")
+    parser.add_argument("--out", metavar="DIR", required=True, help="output directory, new or empty")
+    add_json(parser)
+
+
+def _inputs(args):
+    from ...field.survey import read_survey_csv
+    from ...field.traffic import read_train_events_csv
+
+    first = Path(args.inputs[0])
+    if len(args.inputs) == 1 and (first.is_dir() or first.suffix == ".mcap"):
+        if args.traffic:
+            raise InputError("--traffic is for survey CSVs; a bag holds its own train events")
+        from ...bag.measured import read_measured_bag
+
+        run = read_measured_bag(first, require=("/field/survey", "/field/train_events"))
+        return list(run.surveys), run.events
+    if not args.traffic:
+        raise InputError("survey CSVs need --traffic FILE.csv (the train events between them)")
+    return [read_survey_csv(p) for p in args.inputs], read_train_events_csv(args.traffic)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ...calibration import calibrate
+    from ...scenario.calibration_inputs import calibration_data
+
+    t0 = time.perf_counter()
+    out = check_output_dir(args.out, flag="--out")
+    if out.exists() and any(out.iterdir()):
+        raise InputError(f"--out {out} already exists and is not empty")
+    if not 1 <= args.samples <= 100000:
+        raise InputError(f"--samples must be 1 to 100000, got {args.samples}")
+    if args.seed < 0:
+        raise InputError(f"--seed must be >= 0, got {args.seed}")
+    surveys, events = _inputs(args)
+    data = calibration_data(surveys, events, config_of(args))
+    post = calibrate(data, cell_sleepers=args.cell_sleepers, n_samples=args.samples, seed=args.seed)
+    summary = post.summary(data)
+    summary["elapsed_s"] = time.perf_counter() - t0
+    summary["inputs"] = [str(p) for p in args.inputs] + ([args.traffic] if args.traffic else [])
+    if not post.converged and not args.allow_unconverged:
+        d = post.diagnostic
+        raise InputError(f"the posterior did not converge ({d['optimizer']}; max |gradient| {d['max_abs_gradient']:.3g}, "
+                         f"smallest Hessian eigenvalue {d['min_hessian_eigenvalue']:.3g}, offset on its bound: "
+                         f"{d['offset_on_bound']}); --allow-unconverged writes it anyway")
+    out.mkdir(parents=True, exist_ok=True)
+    data.save(out / "data.npz")
+    (out / "posterior.json").write_text(to_json({**summary, "posterior": post.to_dict()}) + "\n", encoding="utf-8")
+    a, b, f = summary["alpha"], summary["beta"], summary["largest_factor"]
+    lines = [
+        f"calibrated on {len(data.dates)} surveys ({data.dates[0]} to {data.dates[-1]}), "
+        f"{data.cycles[-1]:,.0f} load cycles; converged: {str(post.converged).lower()}",
+        f"  alpha {a['median']:.4g} m^(1-beta)/cycle (90 %: {a['p05']:.4g} to {a['p95']:.4g}); "
+        f"in mm units {summary['alpha_mm']['median']:.4g}",
+        f"  beta  {b['median']:.3f} (90 %: {b['p05']:.3f} to {b['p95']:.3f})",
+        f"  noise sigma {1e3 * summary['sigma_m']['median']:.3f} mm; largest factor on alpha {f['median']:.2f} "
+        f"(90 %: {f['p05']:.2f} to {f['p95']:.2f}) at sleeper {f['sleeper']}, chainage {f['chainage_m']:.1f} m",
+        f"  wrote {out / 'posterior.json'} and {out / 'data.npz'} in {summary['elapsed_s']:.1f} s",
+    ]
+    emit(args, summary, lines)
+    return 0
