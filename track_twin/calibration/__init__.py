@@ -11,8 +11,10 @@ the statistical baseline (a per-segment linear trend of SD through the same surv
 The likelihood is a cheap linear version of the replay engine: the sleeper deflections of a
 passage are computed once per survey interval (outside this package, by
 :mod:`track_twin.scenario.calibration_inputs`) and the rail-level change is a precomputed
-linear operator of the per-sleeper settlement.  Pure: numpy, scipy and the core only (no ROS,
-no mcap, no matplotlib).
+linear operator of the per-sleeper settlement.
+
+May import numpy, scipy, the standard library, :mod:`track_twin.core` and
+:mod:`track_twin.field`; no ROS, no mcap, no matplotlib (a pure package).
 """
 
 from .forecast import forecast, linear_baseline

@@ -94,7 +94,7 @@ def calibration_data(
     offsets = [0.0]
     for k, s in enumerate(surveys[1:], start=2):
         reg = register(ref, s, rail="mean", search_m=search_m,
-                       min_overlap_m=min(100.0, 0.5 * (ref.end_m - ref.start_m)), null_z=0.0)
+                       min_overlap_m=min(100.0, 0.5 * (ref.end_m - ref.start_m)), null_z=0.0, max_gap_m=4.0)
         offsets.append(float(reg.offset_m))
         notes.append(f"survey {k} registered {reg.offset_m:+.3f} m (D1 correlation {reg.correlation:.3f})")
     raw_c, raw_z = zip(*(smoothed_survey(s.chainage_m, s.level("mean"), step, 4.0 * step) for s in surveys))
