@@ -84,6 +84,7 @@ bench: setup
 	$(VENV)/bin/track-twin bench
 	$(PY) tools/bench_live.py
 	$(PY) tools/bench_replay.py
+	$(PY) tools/bench_calibrate.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info track_twin/core/*.so msg_defs/build
