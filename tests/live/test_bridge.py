@@ -65,10 +65,11 @@ def test_client_during_a_run_decodes_the_twin_topics_and_a_late_joiner_gets_the_
             joined_ns = time.time_ns()
             b.subscribe(["/track/geometry"])
             b.wait_until(lambda: b.received("/track/geometry"), 5)
-            log_time, payload, _ = b.received("/track/geometry")[0]
-            geo = b.decode("/track/geometry", payload)
-            # the latched message, sent at once: received by the bridge before b subscribed
-            assert log_time < joined_ns
+            # the latched message, sent at once: received by the bridge before b subscribed (a new
+            # geometry may arrive meanwhile too, and be sent first)
+            early = [(t, p) for t, p, _ in b.received("/track/geometry") if t < joined_ns]
+            assert early, [t for t, _, _ in b.received("/track/geometry")]
+            geo = b.decode("/track/geometry", early[0][1])
             assert geo.iteration >= 1 and len(geo.x_m) == len(geo.level_m) > 100
         a.wait_until(lambda: any(s.stop for s in settlements()), 60)
         a.wait_until(lambda: any(a.decode("/track/quality", p).iteration == settlements()[-1].iteration

@@ -212,7 +212,9 @@ def test_sim_time_runs_on_the_service_time_of_the_section(launch, ros_procs, tmp
     # one tick per state of the section, at exactly N / rate days
     service_ns = [round(g.load_cycles / rate * 86400e9) for g in geometries]
     assert [c.sec * 1_000_000_000 + c.nanosec for c in clocks] == service_ns
-    assert service_ns[0] == 0 and service_ns[-1] == round(150000.0 / rate * 86400e9)  # 3 days
+    recorder_log = (out / "logs" / "recorder.log").read_text()[-2000:] if (out / "logs" / "recorder.log").is_file() else ""
+    assert service_ns[0] == 0 and service_ns[-1] == round(150000.0 / rate * 86400e9), (  # 3 days
+        service_ns, stderr[-2000:], recorder_log)
     assert list(_assert_stamps_follow_geometry(bag).values()) == service_ns
     assert [_stamp_ns(s) for s in settlements] == service_ns[1:]
     # the nodes' own clocks are the service time: their diagnostics are stamped with it, not with

@@ -223,6 +223,7 @@ class GraphLauncher:
         if sim_time:  # the accumulator's service-time clock drives every node's clock
             self.edges[self.clock_topic] = ("settlement_accumulator", ("recorder",) + PHYSICS)
         self.children: dict[str, Child] = {}
+        self._killed: set[str] = set()  # children that had to be SIGKILLed when stopped
         self.domain: int | None = None
         self._node = None
         self._ctx = None
@@ -355,6 +356,7 @@ class GraphLauncher:
                 if c.proc.poll() is not None:
                     live.remove(c)
                 elif now > deadline[c.name]:
+                    self._killed.add(c.name)
                     try:
                         os.killpg(c.proc.pid, signal.SIGKILL)
                     except (ProcessLookupError, PermissionError):
@@ -562,6 +564,9 @@ class GraphLauncher:
                 # in during the drain
                 self._stop(self.names)
                 timings["shutdown_s"] = time.monotonic() - t_stop
+                if "recorder" in self._killed:  # it never closed the bag: say so, keep what it flushed
+                    raise _Failure(f"the recorder did not close the bag within {RECORDER_GRACE_S:g} s of the "
+                                   "stop and was killed", "recorder")
                 reason = self._settlement.stop_reason if self._settlement is not None else "finished"
                 outcome = RunOutcome(0, reason)
             except _Failure as f:
