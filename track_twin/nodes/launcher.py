@@ -487,7 +487,8 @@ class GraphLauncher:
             self._executor.spin_once(timeout_sec=min(left, 0.05))
 
     def _connected(self, node: Any) -> list[str]:
-        """What the graph still misses (empty: connected)."""
+        """What the graph still misses (empty: connected): an edge's publisher or subscriber,
+        or a service the run calls (:meth:`_missing_services`)."""
         missing = []
         ns = self.namespace
         for topic, (pub, subs) in self.edges.items():
@@ -496,9 +497,11 @@ class GraphLauncher:
             if pub is not None and pub not in pubs:
                 missing.append(f"{topic} publisher {pub}")
             missing += [f"{topic} subscriber {s}" for s in subs if s not in got]
-        if not self._reset.service_is_ready():
-            missing.append(self.resolve("settlement_accumulator/reset"))
-        return missing
+        return missing + self._missing_services()
+
+    def _missing_services(self) -> list[str]:
+        """Services the run calls that are not ready yet (the accumulator's reset)."""
+        return [] if self._reset.service_is_ready() else [self.resolve("settlement_accumulator/reset")]
 
     # -- the run --------------------------------------------------------------------------------
     def run(self, on_started: Callable[[dict[str, int]], None] | None = None,

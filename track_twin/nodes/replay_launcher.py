@@ -104,17 +104,9 @@ class ReplayGraphLauncher(GraphLauncher):
         self._Trigger = Trigger
         return node
 
-    def _connected(self, node: Any) -> list[str]:
-        missing = []
-        ns = self.namespace
-        for topic, (pub, subs) in self.edges.items():
-            pubs = {i.node_name for i in node.get_publishers_info_by_topic(topic) if i.node_namespace == ns}
-            got = {i.node_name for i in node.get_subscriptions_info_by_topic(topic) if i.node_namespace == ns}
-            if pub is not None and pub not in pubs:
-                missing.append(f"{topic} publisher {pub}")
-            missing += [f"{topic} subscriber {s}" for s in subs if s not in got]
-        missing += [f"{n}/resume" for n, c in self._resume.items() if not c.service_is_ready()]
-        return missing
+    def _missing_services(self) -> list[str]:
+        # no accumulator here: the players' resume services are what the replay calls
+        return [f"{n}/resume" for n, c in self._resume.items() if not c.service_is_ready()]
 
     def _start_loop(self) -> None:
         """Resume both players (they were started paused)."""

@@ -67,16 +67,7 @@ def run_numpy(P: Problem) -> dict:
             wstar = np.sum(sh1 * (ut + bdt2 * astar)[ed1], axis=1)
             dstar = (qt + bdt2 * qs)[Eidx] - wstar + P.eta[step]
             G = opa * bdt2 * (Nmat.T @ Z + P.Avinv[np.ix_(Eidx, Eidx)]) + np.diag(P.gloc[step])
-            ok = False
-            for it in range(1, P.maxit + 1):
-                dl = np.maximum(dstar - G @ F, 0.0)
-                R = -(F - P.CH * dl**1.5)
-                J = 1.5 * P.CH * np.sqrt(dl)[:, None] * G + np.eye(nw)
-                dF = np.linalg.solve(J, R)
-                F = np.maximum(F + dF, 0.0)
-                if np.max(np.abs(dF)) <= P.tol:
-                    ok = True
-                    break
+            F, it, ok = hertz_newton(P, dstar, G, F)
             nit_total += it
             nit_max = max(nit_max, it)
             if not ok:
@@ -95,6 +86,23 @@ def run_numpy(P: Problem) -> dict:
     out.update(status=status, fail_step=fail_step, newton_total=nit_total, newton_max=nit_max)
     out["state"] = {"u": u, "v": v, "a": a, "q": q, "qd": qd, "qdd": qdd, "F": F}
     return out
+
+
+def hertz_newton(P: Problem, dstar: np.ndarray, G: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, int, bool]:
+    """Contact forces of one step: Newton on F = C_H max(d* - G F, 0)^(3/2), from ``F``.
+
+    Returns ``(F, iterations, converged)``; F >= 0 (a wheel off the rail carries nothing).
+    """
+    nw = F.size
+    for it in range(1, P.maxit + 1):
+        dl = np.maximum(dstar - G @ F, 0.0)
+        R = -(F - P.CH * dl**1.5)
+        J = 1.5 * P.CH * np.sqrt(dl)[:, None] * G + np.eye(nw)
+        dF = np.linalg.solve(J, R)
+        F = np.maximum(F + dF, 0.0)
+        if np.max(np.abs(dF)) <= P.tol:
+            return F, it, True
+    return F, it, False
 
 
 def alloc_out(P: Problem) -> dict:

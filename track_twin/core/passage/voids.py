@@ -38,7 +38,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.linalg import cho_solve_banded, cholesky_banded
 
-from .numpy_loop import _record_numpy, _sym_band_matvec, alloc_out
+from .numpy_loop import _record_numpy, _sym_band_matvec, alloc_out, hertz_newton
 
 if TYPE_CHECKING:
     from .problem import Problem
@@ -156,16 +156,7 @@ def run_numpy_voids(P: Problem, void_m: np.ndarray) -> dict:
                 wstar = np.sum(sh1 * (ut + bdt2 * astar)[ed1], axis=1)
                 dstar = (qt + bdt2 * qs)[Eidx] - wstar + P.eta[step]
                 G = opa * bdt2 * (Nmat.T @ Z + P.Avinv[np.ix_(Eidx, Eidx)]) + np.diag(P.gloc[step])
-                ok = False
-                for it in range(1, P.maxit + 1):
-                    dl = np.maximum(dstar - G @ F, 0.0)
-                    Rn = -(F - P.CH * dl**1.5)
-                    J = 1.5 * P.CH * np.sqrt(dl)[:, None] * G + np.eye(nw)
-                    dF = np.linalg.solve(J, Rn)
-                    F = np.maximum(F + dF, 0.0)
-                    if np.max(np.abs(dF)) <= P.tol:
-                        ok = True
-                        break
+                F, it, ok = hertz_newton(P, dstar, G, F)
                 nit_total += it
                 nit_max = max(nit_max, it)
                 if not ok:
