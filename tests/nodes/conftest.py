@@ -56,13 +56,15 @@ class Processes:
         name = p.name  # type: ignore[attr-defined]
         return (self.tmp_path / f"{name}.out").read_text(), (self.tmp_path / f"{name}.err").read_text()
 
-    def wait_for(self, p: subprocess.Popen, text: str, timeout: float, stream: str = "err") -> None:
-        """Wait until ``text`` appears in ``p``'s stdout/stderr (fail on exit or timeout)."""
+    def wait_for(self, p: subprocess.Popen, text: str, timeout: float, stream: str = "err") -> str:
+        """Wait until ``text`` appears in ``p``'s stdout/stderr (fail on exit or timeout); the
+        stream's text so far."""
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             out, err = self.output(p)
-            if text in (err if stream == "err" else out):
-                return
+            seen = err if stream == "err" else out
+            if text in seen:
+                return seen
             if p.poll() is not None:
                 break
             time.sleep(0.05)

@@ -301,24 +301,12 @@ def _pids(log_dir: Path, timeout: float = 30.0) -> dict[str, int]:
     pytest.fail("the launcher wrote no pids file")
 
 
-def _wait_stderr(procs, p, text: str, timeout: float) -> str:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        err = procs.output(p)[1]
-        if text in err:
-            return err
-        if p.poll() is not None:
-            break
-        time.sleep(0.02)
-    pytest.fail(f"{text!r} not seen (rc={p.poll()}):\n" + "\n".join(procs.output(p)))
-
-
 def test_node_killed_mid_run_stops_everything_within_5_s(launch, ros_procs, tmp_path):
     cfg = _write_config(tmp_path / "long.yaml", {"prediction": {"y_max": 0.05, "n_max": 2.0e6}})  # 40 increments
     bag = tmp_path / "bags" / "killed"
     p, out = launch(cfg, bag)
     pids = _pids(out / "logs")
-    _wait_stderr(ros_procs, p, "iteration 2:", timeout=90)
+    ros_procs.wait_for(p, "iteration 2:", timeout=90)
     t_kill = time.monotonic()
     os.kill(pids["train_passage"], signal.SIGKILL)
     rc = p.wait(timeout=10)
@@ -383,7 +371,7 @@ def test_ctrl_c_stops_cleanly(launch, ros_procs, tmp_path, cpu_hog):
     cfg = _write_config(tmp_path / "long.yaml", {"prediction": {"y_max": 0.05, "n_max": 2.0e6}})
     bag = tmp_path / "bags" / "interrupted"
     p, out = launch(cfg, bag)
-    _wait_stderr(ros_procs, p, "iteration 1:", timeout=90)
+    ros_procs.wait_for(p, "iteration 1:", timeout=90)
     pids = _pids(out / "logs")
     t0 = time.monotonic()
     p.send_signal(signal.SIGINT)  # what Ctrl-C in the terminal sends the launcher

@@ -38,18 +38,6 @@ def _config(path: Path, cfg: dict) -> Path:
     return path
 
 
-def _wait_stderr(procs, p, text: str, timeout: float) -> str:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        err = procs.output(p)[1]
-        if text in err:
-            return err
-        if p.poll() is not None:
-            break
-        time.sleep(0.02)
-    pytest.fail(f"{text!r} not seen (rc={p.poll()}):\n" + "\n".join(procs.output(p)))
-
-
 def _pids(log_dir: Path) -> dict[str, int]:
     text = (log_dir / "pids").read_text()
     return {n: int(p) for n, p in (line.split() for line in text.splitlines())}
@@ -102,7 +90,7 @@ def test_sigterm_and_sighup_stop_cleanly_under_load(twin, ros_procs, tmp_path, c
     """What `timeout`, CI cancellation, systemd (SIGTERM) and a closed terminal (SIGHUP) send:
     the same clean stop as Ctrl-C, exit 128 + signal, bag closed, no child left."""
     p, out, bag = _start_long(twin, tmp_path)
-    _wait_stderr(ros_procs, p, "iteration 1:", timeout=FIRST_ITERATION_S)
+    ros_procs.wait_for(p, "iteration 1:", timeout=FIRST_ITERATION_S)
     pids = _pids(out / "logs")
     t0 = time.monotonic()
     p.send_signal(sig)
@@ -122,7 +110,7 @@ def test_stopped_node_is_noticed_by_its_heartbeat_and_named(twin, ros_procs, tmp
     with the SIGINT)."""
     hb = 2.0
     p, out, bag = _start_long(twin, tmp_path, "run", "--heartbeat-timeout", str(hb))
-    _wait_stderr(ros_procs, p, "iteration 1:", timeout=FIRST_ITERATION_S)
+    ros_procs.wait_for(p, "iteration 1:", timeout=FIRST_ITERATION_S)
     pids = _pids(out / "logs")
     t0 = time.monotonic()
     os.kill(pids["track_response"], signal.SIGSTOP)
@@ -150,7 +138,7 @@ def test_kill_9_of_each_child_stops_the_run_and_names_it(twin, ros_procs, tmp_pa
     """kill -9 of any child: exit 1 within STOP_S, the node named; the bag closed by the recorder,
     or — the recorder killed — recovered into <bag>_recovered with every increment it flushed."""
     p, out, bag = _start_long(twin, tmp_path)
-    _wait_stderr(ros_procs, p, "iteration 2:", timeout=FIRST_ITERATION_S)
+    ros_procs.wait_for(p, "iteration 2:", timeout=FIRST_ITERATION_S)
     if victim == "recorder":
         # the recorder writes a chunk every flush_period_s (1 s): give it two periods after the
         # first increment, so that what a kill -9 may lose (the last period) cannot be all of it
@@ -180,7 +168,7 @@ def test_kill_9_of_the_launcher_takes_its_children_along(twin, ros_procs, tmp_pa
     """kill -9 of the launcher: no child outlives it (PR_SET_PDEATHSIG = SIGTERM), and the
     recorder, stopped by that SIGTERM, still closes the bag."""
     p, out, bag = _start_long(twin, tmp_path)
-    _wait_stderr(ros_procs, p, "iteration 1:", timeout=FIRST_ITERATION_S)
+    ros_procs.wait_for(p, "iteration 1:", timeout=FIRST_ITERATION_S)
     pids = _pids(out / "logs")
     t0 = time.monotonic()
     p.kill()
@@ -199,7 +187,7 @@ def test_a_busy_domain_is_refused_or_avoided_never_shared(twin, ros_procs, tmp_p
     line and starts nothing; the automatic choice skips D for the next candidate; the first run's
     bag holds its own run only."""
     p, out, bag = _start_long(twin, tmp_path, "first")
-    err = _wait_stderr(ros_procs, p, "iteration 1:", timeout=FIRST_ITERATION_S)
+    err = ros_procs.wait_for(p, "iteration 1:", timeout=FIRST_ITERATION_S)
     domain = ros_procs.env["ROS_DOMAIN_ID"]
     cfg = _config(tmp_path / "short.yaml", SHORT)
     t0 = time.monotonic()
