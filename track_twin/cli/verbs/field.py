@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 
 from ...core.errors import InputError
-from ..api import Progress, add_json, emit
+from ..api import Progress, add_json, check_output_dir, emit
 
 HELP = "synthetic measured runs: surveys, wayside sensors and train events from a hidden truth"
 DESCRIPTION = (
@@ -43,6 +43,7 @@ def _simulate(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise InputError(f"--out {out} already exists and is not empty")
+    check_output_dir(args.out, flag="--out")  # writable, before the simulation runs
     settings = SimulationSettings(seed=args.seed, days=args.days, trains_per_day=args.trains_per_day,
                                   speed_band_kmh=tuple(args.speed_band_kmh), increments=args.increments)
     t0 = time.perf_counter()

@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 
 from ...core.errors import InputError
-from ..api import add_json, emit
+from ..api import add_json, check_output_dir, emit
 
 HELP = "build a measured-run bag from survey CSVs, a sensor CSV with its sensor table and train events"
 DESCRIPTION = (
@@ -44,6 +44,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise InputError(f"--out {out} already exists and is not empty")
+    check_output_dir(args.out, flag="--out")  # writable, before the files are read
     surveys = [read_survey_csv(p) for p in args.surveys]
     for p, s in zip(args.surveys, surveys):
         if s.date is None:
