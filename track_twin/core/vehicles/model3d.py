@@ -18,12 +18,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["LEFT_RAIL", "RIGHT_RAIL", "Vehicle3DModel"]
+__all__ = ["LEFT_RAIL", "RIGHT_RAIL", "CONTACT_SPACING_M", "Vehicle3DModel"]
 
 #: Rail index of the left rail (seen in the direction of travel).
 LEFT_RAIL = 0
 #: Rail index of the right rail.
 RIGHT_RAIL = 1
+
+#: Lateral distance between the left and right wheel–rail contact points of a wheelset, m: the
+#: nominal 1.500 m of standard gauge (1 435 mm between the rails' gauge faces plus the distance
+#: from each gauge face to the running band's centre).  The two-rail track puts its rail axes at
+#: the same spacing, so a wheel runs over its rail's axis.
+CONTACT_SPACING_M = 1.5
 
 
 @dataclass(frozen=True)
