@@ -1,0 +1,194 @@
+"""The 3D coupled passage: against the 2D passage (symmetric input), against statics (cross-
+level), and its mesh and time-step convergence; the extruded vehicle against closed forms."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+from scipy.optimize import fsolve
+
+from track_twin.core.errors import ConfigError, InputError
+from track_twin.core.passage import PassageConfig
+from track_twin.core.profile import Profile
+from track_twin.core.track3d import Track3D
+from track_twin.core.vehicles.extruded import HALF_SPACING_M, ROLL_GYRATION_M, extrude
+from track_twin.core.passage3d import run_passage_3d
+from track_twin.scenario.assemble import build_scenario
+
+
+def _freqs(M, K):
+    w = sla.eigh(K, M, eigvals_only=True)
+    return np.sqrt(np.clip(w, 0, None)) / (2 * np.pi)
+
+
+def test_extruded_vehicle_symmetric_part_is_the_2d_model():
+    v2 = build_scenario({}, vehicle="half-vehicle", preset="ice3", smooth=True).vehicle
+    v3 = extrude(v2)
+    n2 = v2.n_dofs
+    assert np.array_equal(v3.M[:n2, :n2], 2 * v2.M) and np.array_equal(v3.K[:n2, :n2], 2 * v2.K)
+    assert np.all(v3.M[:n2, n2:] == 0) and np.all(v3.K[:n2, n2:] == 0)  # no bounce-roll coupling
+    f2, f3 = _freqs(v2.M, v2.K), _freqs(v3.M, v3.K)
+    for f in f2[f2 > 0.1]:
+        assert np.min(np.abs(f3 - f)) < 1e-9 * f
+    assert v3.n_contacts == 2 * v2.n_wheels and v3.wheel_rails == (0, 1) * v2.n_wheels
+    assert np.allclose(v3.static_wheel_loads_n, np.repeat(v2.static_wheel_loads_n, 2))
+    # the contact forces carry the doubled weights
+    assert np.sum(v3.static_wheel_loads_n) == pytest.approx(np.sum(v3.gravity_n), rel=1e-12)
+    assert np.sum(v3.gravity_n) == pytest.approx(2 * np.sum(v2.gravity_n), rel=1e-12)
+
+
+def test_extruded_quarter_bogie_roll_mode_closed_form():
+    """Wheelset and sprung mass rolling against each other on the primary springs at +-b:
+    omega^2 = 2 k b^2 (1/I_w + 1/I_s), I = full mass x radius of gyration^2."""
+    v2 = build_scenario({}, vehicle="paper-quarter-bogie", smooth=True).vehicle
+    v3 = extrude(v2)
+    i_s, i_w = v2.dof_names.index("sprung_bounce"), v2.wheel_dofs[0]
+    k = -v2.K[i_s, i_w]
+    b = HALF_SPACING_M["primary"]
+    I_w = 2 * v2.M[i_w, i_w] * ROLL_GYRATION_M["wheelset"] ** 2
+    I_s = 2 * v2.M[i_s, i_s] * ROLL_GYRATION_M["bogie"] ** 2
+    f_roll = np.sqrt(2 * k * b * b * (1 / I_w + 1 / I_s)) / (2 * np.pi)
+    f3 = _freqs(v3.M, v3.K)
+    assert np.min(np.abs(f3 - f_roll)) < 1e-9 * f_roll
+    assert v3.contact_map[0, v3.dof_names.index("wheel_1_roll")] == pytest.approx(0.75)
+    assert v3.contact_map[1, v3.dof_names.index("wheel_1_roll")] == pytest.approx(-0.75)
+
+
+def test_moving_force_cannot_be_extruded():
+    v2 = build_scenario({"vehicle": {"model": "moving-force"}}, smooth=True).vehicle
+    with pytest.raises(ConfigError, match="no DOF"):
+        extrude(v2)
+
+
+SHORT = {"passage": {"start_x_m": 10.0, "end_x_m": 40.0, "monitor_x_m": [30.0]}}
+
+
+@pytest.fixture(scope="module")
+def half_vehicle():
+    return build_scenario(SHORT, vehicle="half-vehicle", preset="ice3", speed_kmh=360.0)
+
+
+def test_identical_rails_give_the_2d_forces(half_vehicle):
+    """Equal left and right levels: the antisymmetric track carries nothing and the extruded
+    vehicle's symmetric motion is the 2D model's, so the 3D forces are the 2D ones.  The issue
+    asks for 2 %; the decoupling is exact, so the difference is the round-off of two different
+    solvers (the C kernel against this numpy loop), held here to 1e-7 of the peak."""
+    s = half_vehicle
+    r2 = s.run()
+    r3 = run_passage_3d(Track3D(s.track.config), extrude(s.vehicle), passage=s.passage,
+                        integration=s.integration, hertz_coefficient=s.hertz_coefficient,
+                        irregularity=(s.profile, s.profile))
+    assert r3.success and r2.success
+    F2, F3 = r2.contact_force_n, r3.contact_force_n
+    peak = np.max(F2)
+    assert r2.dynamic_amplification > 1.3  # a real dynamic case, not a static one
+    for rail in (0, 1):
+        assert np.max(np.abs(F3[:, rail::2] - F2)) < 1e-7 * peak
+        assert np.max(np.abs(r3.seat_deflection_max_m[rail] - r2.sleeper_deflection_max_m)) < 1e-7 * np.max(
+            r2.sleeper_deflection_max_m)
+        assert np.allclose(r3.rail_seat_load_max_n[rail], r2.rail_seat_load_max_n, rtol=0, atol=1e-7 * peak)
+    assert np.max(np.abs(r3.sleeper_roll_max_rad)) < 1e-15
+    assert np.allclose(r3.monitor_bounce_m[:, 0], r2.monitor_deflection_m[:, 0], rtol=0, atol=1e-12)
+
+
+def _twist(t_per_m, x_ref=20.0):
+    x = np.linspace(0.0, 60.0, 6001)
+    c = t_per_m * (x - x_ref)
+    return Profile(x, 0.5 * c), Profile(x, -0.5 * c)
+
+
+def _static_forces(t3: Track3D, v3, CH, x, eta):
+    """Static contact forces of the vehicle on the two-rail track, from the *full* assembled
+    track stiffness and the vehicle's stiffness, solved by scipy's fsolve (independent of the
+    passage's start and of the decoupling)."""
+    full = t3.full
+    nc = x.size
+    rails = np.asarray(v3.wheel_rails)
+    B = np.stack([full.load_vector(x[k], 1.0, rails[k]) for k in range(nc)], axis=1)
+    T = B.T @ full.solve_static(B) + np.diag(t3.symmetric.local_flexibility(t3.symmetric.locate(x)[1]))
+    nv = v3.n_dofs
+
+    def eqs(z):
+        q, F = z[:nv], z[nv:]
+        comp = np.maximum(v3.contact_map @ q - T @ F + eta, 0.0)
+        return np.concatenate([v3.K @ q + v3.contact_map.T @ F - v3.gravity_n,
+                               (F - CH * comp**1.5) / 1e4])
+
+    F0 = v3.static_wheel_loads_n
+    q0 = np.linalg.lstsq(np.vstack([v3.K, v3.contact_map]),
+                         np.concatenate([v3.gravity_n - v3.contact_map.T @ F0,
+                                         (F0 / CH) ** (2 / 3) + T @ F0 - eta]), rcond=None)[0]
+    z, info, ier, msg = fsolve(eqs, np.concatenate([q0, F0]), full_output=True, xtol=1e-13)
+    assert ier == 1, msg
+    return z[nv:]
+
+
+def test_cross_level_load_transfer_is_static_at_low_speed():
+    """A twist (cross-level changing 2 mm per m along the track) under a bogie: at 36 km/h the
+    left/right wheel loads differ as statics says, to 2 % of the difference (the remainder is
+    the decaying roll oscillation the lead-in starts)."""
+    cfg = {"track": {"length_m": 30.0},
+           "passage": {"start_x_m": 12.0, "end_x_m": 20.0, "monitor_x_m": [15.0], "lead_in_m": 3.0}}
+    s = build_scenario(cfg, vehicle="half-bogie", preset="ice3", speed_kmh=36.0, smooth=True, dt_s=1.5e-4)
+    t3 = Track3D(s.track.config)
+    v3 = extrude(s.vehicle)
+    left, right = _twist(2e-3, x_ref=16.0)  # small levels where the wheels start
+    r = run_passage_3d(t3, v3, passage=s.passage, integration=s.integration,
+                       hertz_coefficient=s.hertz_coefficient, irregularity=(left, right))
+    assert r.success
+    x_end = r.wheel_x_m[-1]
+    eta = np.where(np.asarray(v3.wheel_rails) == 0, np.interp(x_end, left.x_m, left.level_m),
+                   np.interp(x_end, right.x_m, right.level_m))
+    F_static = _static_forces(t3, v3, s.hertz_coefficient, x_end, eta)
+    F_end = r.contact_force_n[-1]
+    dF_static = F_static[0::2] - F_static[1::2]
+    dF = F_end[0::2] - F_end[1::2]
+    # the twist loads one diagonal of the bogie: leading left / trailing right (or the reverse)
+    assert np.all(np.abs(dF_static) > 0.02 * v3.static_wheel_loads_n[0])
+    assert np.sign(dF_static[0]) == -np.sign(dF_static[1])
+    assert np.max(np.abs(dF - dF_static)) < 0.02 * np.max(np.abs(dF_static))
+    # statics keeps each wheelset's total (the bogie is symmetric fore and aft)
+    assert np.allclose(F_static[0::2] + F_static[1::2], 2 * v3.static_wheel_loads_n[0::2], rtol=1e-9)
+    assert np.allclose(F_end[0::2] + F_end[1::2], 2 * v3.static_wheel_loads_n[0::2], rtol=0.01)
+
+
+def _peak(epb, dt):
+    cfg = {"track": {"length_m": 36.0},
+           "passage": {"start_x_m": 10.0, "end_x_m": 24.0, "monitor_x_m": [18.0]}}
+    s = build_scenario(cfg, vehicle="paper-quarter-bogie", speed_kmh=360.0, dt_s=dt, elements_per_bay=epb)
+    x = s.profile.x_m
+    # right rail: the left profile shifted by 1.3 m (a cross-level with the same spectrum)
+    right = Profile(x, np.interp(x + 1.3, x, s.profile.level_m))
+    r = run_passage_3d(Track3D(s.track.config), extrude(s.vehicle), passage=s.passage,
+                       integration=s.integration, hertz_coefficient=s.hertz_coefficient,
+                       irregularity=(s.profile, right))
+    assert r.success
+    return np.max(r.contact_force_n, axis=0)
+
+
+def test_mesh_and_time_step_convergence_of_the_peak_force():
+    """Peak contact force per rail, the 2D convergence bounds (tests/core/test_passage_convergence.py:
+    < 2 % on the peak force) held tighter, to 1 %: 4 -> 8 elements per bay, dt 1e-4 -> 5e-5 s.
+    Measured: +0.3 % / -0.3 % (mesh), -0.4 % / +0.1 % (step), left / right rail."""
+    p4, p8, ph = _peak(4, 1e-4), _peak(8, 1e-4), _peak(4, 5e-5)
+    assert np.max(np.abs(p8 / p4 - 1)) < 0.01
+    assert np.max(np.abs(ph / p4 - 1)) < 0.01
+    # the two rails see different profiles: their peaks differ by far more than the error
+    assert abs(p4[1] / p4[0] - 1) > 0.03
+
+
+def test_bad_inputs_are_refused(half_vehicle):
+    s = half_vehicle
+    t3, v3 = Track3D(s.track.config), extrude(s.vehicle)
+    with pytest.raises(ConfigError, match="Hertz"):
+        run_passage_3d(t3, v3, passage=s.passage, integration=s.integration, hertz_coefficient=None)
+    with pytest.raises(InputError, match="pair"):
+        run_passage_3d(t3, v3, passage=s.passage, integration=s.integration,
+                       hertz_coefficient=s.hertz_coefficient, irregularity=s.profile)
+    short = Profile(np.array([0.0, 20.0]), np.zeros(2))
+    with pytest.raises(InputError, match="right rail's profile"):
+        run_passage_3d(t3, v3, passage=s.passage, integration=s.integration,
+                       hertz_coefficient=s.hertz_coefficient, irregularity=(s.profile, short))
+    with pytest.raises(ConfigError, match="3D vehicle"):
+        run_passage_3d(t3, s.vehicle, passage=s.passage, hertz_coefficient=s.hertz_coefficient)
