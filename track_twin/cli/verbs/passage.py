@@ -6,6 +6,7 @@ import argparse
 
 import numpy as np
 
+from ...core.errors import ConfigError
 from ...scenario.assemble import build_scenario
 from ...core.limits import warn_implausible
 from ..api import (DT_S, ELEMENTS_PER_BAY, GAP_M, add_config, add_json, add_measured, add_plot, check_plot, config_of,
@@ -22,9 +23,16 @@ DESCRIPTION = (
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--model", choices=("2d", "3d"), default="2d",
+                   help="2d: one rail side (default); 3d: the two-rail track with a 3D vehicle, "
+                   "left and right rail levels")
     p.add_argument("--vehicle", default=None, metavar="NAME",
                    help="moving-force, moving-mass, quarter-bogie, half-bogie, half-vehicle, train, "
-                   "paper-quarter-bogie (default: the config's, else paper-quarter-bogie)")
+                   "paper-quarter-bogie (default: the config's, else paper-quarter-bogie); with "
+                   "--model 3d: ice3-3d (default) or a 2D model name, extruded to two rails")
+    p.add_argument("--same-rails", action="store_true",
+                   help="--model 3d: the same level on both rails (default: a survey's two rails, "
+                   "or independent left/right draws of the generated profile)")
     p.add_argument("--preset", default=None, help="vehicle preset: ice3, paper-quarter-bogie or FILE.yaml")
     p.add_argument("--speed-kmh", type=speed_kmh(), default=None, metavar="V", help="speed (km/h; default 360)")
     src = p.add_mutually_exclusive_group()
@@ -56,6 +64,10 @@ DAF_WARN = 10.0
 def run(args: argparse.Namespace) -> int:
     check_plot(args)
     config = config_of(args)
+    if args.model == "3d":
+        return _run_3d(args, config)
+    if args.same_rails:
+        raise ConfigError("--same-rails applies to --model 3d only")
     smooth = not (args.generated or "irregularity" in config)
     scenario = build_scenario(
         config, vehicle=args.vehicle, preset=args.preset, speed_kmh=args.speed_kmh,
@@ -116,4 +128,86 @@ def _plot(result, scenario, path: str) -> None:
     ax2.legend(loc="upper right")
     ax3.plot(result.sleeper_x_m, result.rail_seat_load_max_n / 1e3, ".-", ms=3)
     ax3.set(xlabel="x (m)", ylabel="max rail-seat load (kN)")
+    fig.savefig(path, dpi=110)
+
+
+def _run_3d(args: argparse.Namespace, config) -> int:
+    from ...scenario.assemble3d import build_scenario_3d
+
+    if args.backend == "c":
+        raise ConfigError("the 3D passage has the numpy loop only (--backend auto or numpy)")
+    if args.rail is not None:
+        raise ConfigError("--rail applies to --model 2d: the 3D passage uses both rails of a survey")
+    smooth = not (args.generated or "irregularity" in config)
+    scenario = build_scenario_3d(
+        config, vehicle=args.vehicle, preset=args.preset, speed_kmh=args.speed_kmh, dt_s=args.dt,
+        elements_per_bay=args.elements_per_bay, irregularity_csv=args.irregularity,
+        max_gap_m=args.max_gap_m, smooth=smooth and args.irregularity is None,
+        same_rails=args.same_rails, from_km=args.from_km, to_km=args.to_km, band_m=args.band_m,
+    )
+    result = scenario.run()
+    s = result.summary()
+    out = {**s, "scenario": scenario.describe(),
+           "per_sleeper": {"x_m": result.sleeper_x_m,
+                           "bounce_max_m": result.sleeper_bounce_max_m,
+                           "roll_max_rad": result.sleeper_roll_max_rad,
+                           "roll_min_rad": result.sleeper_roll_min_rad,
+                           "seat_deflection_max_m": {"left": result.seat_deflection_max_m[0],
+                                                     "right": result.seat_deflection_max_m[1]}}}
+    if s["dynamic_amplification"] > DAF_WARN:
+        text = (f"the largest contact force is {s['dynamic_amplification']:.3g} x the static wheel "
+                f"load (above {DAF_WARN:g} x): check the irregularity's unit (levels in m, not mm)")
+        out["warnings"] = [text]
+        warn_implausible(text)
+    lines = [
+        f"{s['vehicle']} (3D, two rails) at {s['speed_kmh']:.0f} km/h over "
+        f"{scenario.track.config.length_m:g} m ({scenario.profile_source}), dt {s['dt_s']:g} s, "
+        f"{s['steps']} steps: {s['status']}",
+    ]
+    for side in ("left", "right"):
+        r = s[side]
+        lines.append(
+            f"  {side:5s} rail: contact force {r['min_contact_force_n'] / 1e3:8.2f} .. "
+            f"{r['max_contact_force_n'] / 1e3:8.2f} kN, amplification {r['dynamic_amplification']:.3f}, "
+            f"max seat deflection {r['max_seat_deflection_m'] * 1e3:.3f} mm, max rail-seat load "
+            f"{r['max_rail_seat_load_n'] / 1e3:.2f} kN")
+    lines += [
+        f"  static wheel load {np.max(result.static_wheel_loads_n) / 1e3:.2f} kN, contact loss "
+        f"{s['contact_loss_s'] * 1e3:.1f} ms",
+        f"  sleepers: max bounce {s['max_sleeper_bounce_m'] * 1e3:.3f} mm, max |roll| "
+        f"{s['max_abs_sleeper_roll_rad'] * 1e3:.4f} mrad",
+        f"  solve {s['wall_time_s']:.3f} s ({s['backend']} loop)",
+    ]
+    lines += [f"  note: {n}" for n in scenario.notes]
+    if args.plot:
+        _plot_3d(result, scenario, args.plot)
+        out["plot"] = args.plot
+        lines.append(f"  figure: {args.plot}")
+    emit(args, out, lines)
+    return 0 if result.success else 1
+
+
+def _plot_3d(result, scenario, path: str) -> None:
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(9, 9), layout="constrained")
+    ax1, ax2, ax3 = fig.subplots(3, 1)
+    for k in range(result.contact_force_n.shape[1]):
+        left = result.wheel_rails[k] == 0
+        ax1.plot(result.wheel_x_m[:, k], result.contact_force_n[:, k] / 1e3, lw=0.7,
+                 color="tab:blue" if left else "tab:red", label=None if k > 1 else ("left" if left else "right"))
+    ax1.axhline(np.max(result.static_wheel_loads_n) / 1e3, color="k", ls=":", lw=0.8, label="static")
+    ax1.set(xlabel="wheel position (m)", ylabel="contact force (kN)",
+            title=f"{result.vehicle}, {result.speed_m_s * 3.6:.0f} km/h, two rails")
+    ax1.legend(loc="upper right")
+    for rail, name, c in ((0, "left", "tab:blue"), (1, "right", "tab:red")):
+        ax2.plot(result.sleeper_x_m, result.seat_deflection_max_m[rail] * 1e3, ".-", ms=3, color=c,
+                 label=f"rail seat, {name}")
+    ax2.plot(result.sleeper_x_m, result.sleeper_bounce_max_m * 1e3, "k-", lw=0.8, label="sleeper bounce")
+    ax2.set(xlabel="x (m)", ylabel="max displacement (mm, down)")
+    ax2.legend(loc="upper right")
+    ax3.plot(result.sleeper_x_m, result.sleeper_roll_max_rad * 1e3, ".-", ms=3, label="max")
+    ax3.plot(result.sleeper_x_m, result.sleeper_roll_min_rad * 1e3, ".-", ms=3, label="min")
+    ax3.set(xlabel="x (m)", ylabel="sleeper roll (mrad, left down)")
+    ax3.legend(loc="upper right")
     fig.savefig(path, dpi=110)

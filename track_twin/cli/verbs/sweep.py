@@ -27,9 +27,16 @@ DESCRIPTION = __doc__.split("\n\n")[1].replace("\n", " ")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--model", choices=("2d", "3d"), default="2d",
+                        help="2d (default) or 3d: the two-rail track with a 3D vehicle (default ice3-3d)")
+    parser.add_argument("--compare-2d", action="store_true",
+                        help="--model 3d: also run the 2D model on the same irregularity (the mean of "
+                        "the two rails) and compare the envelopes (the paper's Fig. 18)")
+    parser.add_argument("--same-rails", action="store_true",
+                        help="--model 3d: the same generated level on both rails (default: independent draws)")
     parser.add_argument("--vehicle", metavar="NAME",
                         help="vehicle model (default: the config's, else paper-quarter-bogie): "
-                        + ", ".join(vehicle_names()))
+                        + ", ".join(vehicle_names()) + "; with --model 3d also ice3-3d (default there)")
     parser.add_argument("--preset", metavar="P", help="vehicle data preset (ice3, paper-quarter-bogie or a .yaml)")
     parser.add_argument("--speeds-kmh", type=speed_kmh(), nargs="+", metavar="V",
                         default=list(DEFAULT_SPEEDS_KMH), help="speeds, km/h (default 200 240 280 320 360)")
@@ -54,6 +61,10 @@ def run(args: argparse.Namespace) -> int:
     from ...scenario.figures import save
     from ...scenario.speed_sweep import daf_figure, force_history_figure, scenario_sweep, sweep_figure
 
+    if args.model == "3d":
+        return _run_3d(args)
+    if args.compare_2d or args.same_rails:
+        raise ConfigError("--compare-2d and --same-rails apply to --model 3d only")
     if args.vehicle is not None and args.vehicle not in vehicle_names():
         raise ConfigError(f"unknown vehicle `{args.vehicle}` (choices: {', '.join(vehicle_names())})")
     if args.realisations < 1:
@@ -117,5 +128,73 @@ def _lines(result, desc, out):
     yield f"solve time {result.wall_time_s:.2f} s ({result.elapsed_s:.2f} s with set-up)"
     if "out_dir" in out:
         yield f"wrote {out['out_dir']}/sweep.json, fig15_daf.png, fig14_forces.png"
+    if "plot" in out:
+        yield f"wrote {out['plot']}"
+
+
+def _run_3d(args: argparse.Namespace) -> int:
+    from ...scenario.compare3d import comparison_figure, sweep_3d
+    from ...scenario.figures import save
+
+    bad = [v for v in args.speeds_kmh if not (math.isfinite(v) and v > 0)]
+    if bad:
+        raise ConfigError(f"`--speeds-kmh` must be > 0 km/h, got {bad[0]:g}")
+    if args.realisations < 1:
+        raise ConfigError(f"`--realisations` must be >= 1, got {args.realisations}")
+    check_output_dir(args.out, flag="--out")
+    check_plot(args)
+    for v in (*args.speeds_kmh, args.line_speed_kmh):
+        warn_speed("--speeds-kmh" if v is not args.line_speed_kmh else "--line-speed-kmh", v)
+    config = config_of(args)
+    bar = Progress(len(args.speeds_kmh) * args.realisations, "sweep 3d", enabled=not args.quiet)
+    res = sweep_3d(config, speeds_kmh=args.speeds_kmh, realisations=args.realisations,
+                   vehicle=args.vehicle, preset=args.preset, dt_s=args.dt,
+                   elements_per_bay=args.elements_per_bay, line_speed_kmh=args.line_speed_kmh,
+                   same_rails=args.same_rails, compare_2d=args.compare_2d,
+                   progress=lambda done, total, note: bar.update(done, note))
+    out = dict(res)
+    if args.out:
+        d = Path(args.out)
+        d.mkdir(parents=True, exist_ok=True)
+        name = "compare_2d_3d" if args.compare_2d else "sweep_3d"
+        (d / f"{name}.json").write_text(to_json(res) + "\n")
+        save(comparison_figure(res), d / f"{name}.png")
+        out["out_dir"] = str(d)
+        out["files"] = [f"{name}.json", f"{name}.png"]
+    if args.plot:
+        save(comparison_figure(res), args.plot)
+        out["plot"] = args.plot
+    emit(args, out, list(_lines_3d(res, out)))
+    return 0
+
+
+def _lines_3d(res, out):
+    sc = res["scenario"]
+    yield (f"sweep (3D, two rails): {sc['vehicle']}, {len(res['speeds_kmh'])} speeds x "
+           f"{len(res['seeds'])} realisations ({sc['irregularity']}), dt {sc['dt_s']:g} s, "
+           f"{sc['elements_per_bay']} el/bay")
+    for note in sc.get("notes", []):
+        yield f"note: {note}"
+    yield ""
+    head = f"{'V (km/h)':>9} {'DAF 3D':>7} {'left':>6} {'right':>6}"
+    if "envelope_2d" in res:
+        head += f" {'DAF 2D':>7} {'3D/2D':>6}"
+    yield head
+    for i, v in enumerate(res["speeds_kmh"]):
+        row = (f"{v:>9g} {_fmt(res['envelope_3d'][i]):>7} {_fmt(res['envelope_3d_left'][i]):>6} "
+               f"{_fmt(res['envelope_3d_right'][i]):>6}")
+        if "envelope_2d" in res:
+            row += f" {_fmt(res['envelope_2d'][i]):>7} {_fmt(res['envelope_ratio_3d_over_2d'][i]):>6}"
+        yield row
+    for f in res["failures"]:
+        yield f"not converged: {f}"
+    yield ""
+    if "envelope_2d" in res:
+        yield (f"largest envelope difference 3D vs 2D: {res['max_relative_envelope_difference'] * 100:.1f} %; "
+               f"solve time 3D {res['wall_time_3d_s']:.2f} s, 2D {res['wall_time_2d_s']:.2f} s")
+    else:
+        yield f"solve time {res['wall_time_3d_s']:.2f} s"
+    if "out_dir" in out:
+        yield f"wrote {out['out_dir']}/" + ", ".join(out["files"])
     if "plot" in out:
         yield f"wrote {out['plot']}"
