@@ -14,6 +14,12 @@ noisy machine even when the absolute times drift:
   and with one sleeper mid-span (45 m) settled 1 mm, hanging over a 0.9 mm void: the kernel
   with opening supports against the plain passage (``ratio_one_void``) and against the numpy
   reference loop (``speedup_c_over_numpy_voids``);
+* ``passage_3d`` — one car at 360 km/h over the 90 m section (from 10 to 80 m) on the two-rail
+  track (:mod:`track_twin.core.passage3d`: the 3D ICE3 ``ice3-3d`` when installed, else the
+  ICE3 half-vehicle extruded to two rails), independent left/right German-low profiles, against
+  the 2D coupled passage of the same car (the ICE3 half-vehicle, C kernel when built) over the
+  mean of the rails, alternated in the same run: ``ratio_3d_over_2d`` (cold: set-up, static
+  start and run-in included, as for one ``track-twin passage``), to be <= 20;
 * ``prediction`` — the paper's full prediction (1/4 bogie, 360 km/h, 20 increments of 50 000);
 * ``prediction_sweep`` — 9 speeds (200–360 km/h) × 3 irregularity realisations of that
   prediction, in as many processes as there are cores (at most 2);
@@ -165,6 +171,7 @@ def run_benchmarks(quick: bool = False, repeat: int = 7) -> dict[str, Any]:
     out["train"] = {"case": scen.describe(), "c" if kernel_available() else "numpy":
                     _passage_case(train, "auto", 1), "wheels": len(scen.vehicle.wheel_dofs),
                     "track_length_m": length}
+    out["passage_3d"] = passage_3d_case(span, repeat=max(1, min(repeat, 3)))
     pred_cfg = {"prediction": {"n_max": 1.0e5 if quick else 1.0e6}}
     if quick:
         pred_cfg["passage"] = span
@@ -197,6 +204,42 @@ def run_benchmarks(quick: bool = False, repeat: int = 7) -> dict[str, Any]:
             "passages": int(sum(r.passages for _, _, r in runs)),
         }
     return out
+
+
+def passage_3d_case(span: dict, repeat: int = 3) -> dict[str, Any]:
+    """The 3D passage of one car against the 2D coupled passage of the same car, cold, best of
+    ``repeat`` each, alternated (see the module docstring)."""
+    from ..core.errors import ConfigError
+    from .assemble3d import build_scenario_3d
+
+    try:
+        build = lambda: build_scenario_3d({"passage": span}, speed_kmh=360.0)  # noqa: E731
+        build()
+    except ConfigError:  # the 3D ICE3 preset is not installed: its 2D model extruded
+        build = lambda: build_scenario_3d({"passage": span}, vehicle="half-vehicle",  # noqa: E731
+                                          preset="ice3", speed_kmh=360.0)
+    t3, t2 = [], []
+    for _ in range(repeat):
+        sc = build()
+        r3 = sc.run()
+        t3.append(r3.wall_time_s)
+        sc2 = build().scenario_2d
+        r2 = sc2.run()
+        t2.append(r2.wall_time_s)
+    return {
+        "vehicle_3d": sc.vehicle.name,
+        "vehicle_2d": sc2.vehicle.name,
+        "contacts": int(sc.vehicle.n_contacts),
+        "steps": r3.steps,
+        "backend_3d": r3.backend,
+        "backend_2d": r2.backend,
+        "wall_time_3d_s": min(t3),
+        "wall_time_2d_s": min(t2),
+        "ratio_3d_over_2d": min(t3) / min(t2),
+        "steps_per_s_3d": r3.steps / min(t3),
+        "dynamic_amplification_3d": r3.dynamic_amplification,
+        "dynamic_amplification_2d": r2.dynamic_amplification,
+    }
 
 
 #: The format of the exports written by :func:`survey_import_register_case` (GBK, Chinese
