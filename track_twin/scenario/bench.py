@@ -171,7 +171,9 @@ def run_benchmarks(quick: bool = False, repeat: int = 7) -> dict[str, Any]:
     out["train"] = {"case": scen.describe(), "c" if kernel_available() else "numpy":
                     _passage_case(train, "auto", 1), "wheels": len(scen.vehicle.wheel_dofs),
                     "track_length_m": length}
-    out["passage_3d"] = passage_3d_case(span, repeat=max(1, min(repeat, 3)))
+    # one car is 19.9 m long: the quick case runs it 2 m
+    span_3d = {"start_x_m": 10.0, "end_x_m": 32.0 if quick else 80.0}
+    out["passage_3d"] = passage_3d_case(span_3d, repeat=max(1, min(repeat, 3)))
     pred_cfg = {"prediction": {"n_max": 1.0e5 if quick else 1.0e6}}
     if quick:
         pred_cfg["passage"] = span
