@@ -170,7 +170,7 @@ def _peak(epb, dt):
 def test_mesh_and_time_step_convergence_of_the_peak_force():
     """Peak contact force per rail, the 2D convergence bounds (tests/core/test_passage_convergence.py:
     < 2 % on the peak force) held tighter, to 1 %: 4 -> 8 elements per bay, dt 1e-4 -> 5e-5 s.
-    Measured: +0.3 % / -0.3 % (mesh), -0.4 % / +0.1 % (step), left / right rail."""
+    Measured: -0.3 % / -0.3 % (mesh), -0.4 % / +0.1 % (step), left / right rail."""
     p4, p8, ph = _peak(4, 1e-4), _peak(8, 1e-4), _peak(4, 5e-5)
     assert np.max(np.abs(p8 / p4 - 1)) < 0.01
     assert np.max(np.abs(ph / p4 - 1)) < 0.01
