@@ -95,25 +95,22 @@ class _Contacts:
         return out + np.diag(self.gloc[step])
 
 
-def _step_compliance(ct: _Contacts, cols_of, scale: float, Gv: np.ndarray, chunk: int = 2048) -> np.ndarray:
-    """G of every step: ``scale (C_v A_v^-1 C_v^T + D^T A_t^-1 B) + diag(g)`` (nt, nc, nc)."""
-    nt, nc = ct.edof.shape[:2]
+def _step_compliance(ct: _Contacts, cols_of, scale: float, Gv: np.ndarray, lo: int, hi: int) -> np.ndarray:
+    """G of steps ``lo:hi``: ``scale (C_v A_v^-1 C_v^T + D^T A_t^-1 B) + diag(g)`` (hi - lo, nc, nc)."""
+    nc = ct.edof.shape[1]
     ss = np.outer(ct.sigma, ct.sigma)
-    out = np.empty((nt, nc, nc))
-    for a in range(0, nt, chunk):
-        e = ct.edof[a:a + chunk].reshape(-1, nc * 4)
-        sh = ct.shp[a:a + chunk]
-        H = []
-        for win_lo, cols, W in cols_of:
-            lo = win_lo[e]  # (m, 4nc)
-            off = e[:, :, None] - lo[:, None, :]
-            ok = (off >= 0) & (off < W)
-            val = np.where(ok, cols[e[:, None, :], np.clip(off, 0, W - 1)], 0.0)
-            val = val.reshape(-1, nc, 4, nc, 4)
-            H.append(np.einsum("sij,skl,sijkl->sik", sh, sh, val))
-        out[a:a + chunk] = scale * (Gv[None] + 0.5 * (H[0] + ss[None] * H[1]))
+    e = ct.edof[lo:hi].reshape(-1, nc * 4)
+    sh = ct.shp[lo:hi]
+    H = []
+    for win_lo, cols, W in cols_of:
+        wl = win_lo[e]  # (m, 4nc)
+        off = e[:, :, None] - wl[:, None, :]
+        ok = (off >= 0) & (off < W)
+        val = np.where(ok, cols[e[:, None, :], np.clip(off, 0, W - 1)], 0.0)
+        H.append(np.einsum("sij,skl,sijkl->sik", sh, sh, val.reshape(-1, nc, 4, nc, 4)))
+    out = scale * (Gv[None] + 0.5 * (H[0] + ss[None] * H[1]))
     idx = np.arange(nc)
-    out[:, idx, idx] += ct.gloc
+    out[:, idx, idx] += ct.gloc[lo:hi]
     return out
 
 
@@ -289,8 +286,10 @@ def run_passage_3d(
     AvC = Avinv @ Cm.T
     CmT = np.ascontiguousarray(Cm.T)
     Gv = Cm @ AvC
-    # the contact compliance of every step depends on the positions only: computed up front
-    G_all = _step_compliance(ct, cols_of, opa * bdt2, Gv)
+    # the contact compliance of a step depends on the positions only: computed ahead, in
+    # blocks of steps sized to keep the (steps, 4 nc, 4 nc) gather below ~20 M numbers
+    g_block = max(1, int(2e7 // (16 * nc * nc)))
+    g_lo, G_blk = 0, _step_compliance(ct, cols_of, opa * bdt2, Gv, 0, min(g_block, nsteps + 1))
     # flat interpolation of the contacts on the stacked state: D u = sum over 8 entries
     nt = nsteps + 1
     didx = np.concatenate([ct.edof, ns + ct.edof], axis=2).reshape(nt, nc, 8)
@@ -396,7 +395,10 @@ def run_passage_3d(
         qs = Avinv @ rv
         wstar = np.einsum("kj,kj->k", dwt[step], ut[didx[step]]) + bdt2 * contact_r(step, r)
         dstar = Cm @ (qt + bdt2 * qs) - wstar + eta[step]
-        G = G_all[step]
+        if step >= g_lo + G_blk.shape[0]:
+            g_lo = step
+            G_blk = _step_compliance(ct, cols_of, opa * bdt2, Gv, step, min(step + g_block, nt))
+        G = G_blk[step - g_lo]
         # Newton on F = C_H max(d* - G F, 0)^1.5 (the 2D law, numpy_loop.hertz_newton), from
         # the forces extrapolated from the last two steps
         Fn = np.maximum(2.0 * F - F_prev, 0.0)
