@@ -192,3 +192,31 @@ def test_bad_inputs_are_refused(half_vehicle):
                        hertz_coefficient=s.hertz_coefficient, irregularity=(s.profile, short))
     with pytest.raises(ConfigError, match="3D vehicle"):
         run_passage_3d(t3, s.vehicle, passage=s.passage, hertz_coefficient=s.hertz_coefficient)
+
+
+def test_a_dof_the_contacts_do_not_hold_is_left_alone():
+    """A 3D vehicle with a lateral DOF that nothing vertical holds (no creep forces in this
+    model): the static start leaves it at 0 and the forces are those without it."""
+    import dataclasses
+
+    s = build_scenario({"track": {"length_m": 36.0}, "passage": {"start_x_m": 10.0, "end_x_m": 14.0,
+                        "monitor_x_m": [12.0]}}, vehicle="paper-quarter-bogie", speed_kmh=200.0)
+    v3 = extrude(s.vehicle)
+    n = v3.n_dofs
+
+    def grow(a, value):
+        out = np.zeros((n + 1, n + 1))
+        out[:n, :n] = a
+        out[n, n] = value
+        return out
+
+    lat = dataclasses.replace(
+        v3, dof_names=v3.dof_names + ("sprung_lateral",), M=grow(v3.M, 500.0), C=grow(v3.C, 0.0),
+        K=grow(v3.K, 0.0), contact_map=np.hstack([v3.contact_map, np.zeros((v3.n_contacts, 1))]),
+        gravity_n=np.append(v3.gravity_n, 0.0))
+    t3 = Track3D(s.track.config)
+    kw = dict(passage=s.passage, integration=s.integration, hertz_coefficient=s.hertz_coefficient,
+              irregularity=(s.profile, s.profile))
+    a, b = run_passage_3d(t3, v3, **kw), run_passage_3d(t3, lat, **kw)
+    assert b.success and np.max(np.abs(b.vehicle_state_m[:, -1])) == 0.0
+    assert np.allclose(a.contact_force_n, b.contact_force_n, rtol=0, atol=1e-6 * np.max(a.contact_force_n))

@@ -148,7 +148,9 @@ def static_start_3d(contacts: _Contacts, vehicle: Vehicle3DModel, CH: float, eta
         R = np.concatenate([Kv @ q + Cm.T @ F - g, F - CH * dp**1.5])
         kc = 1.5 * CH * np.sqrt(dp)
         J = np.block([[Kv, Cm.T], [-kc[:, None] * Cm, np.eye(nc) + kc[:, None] * T]])
-        step = np.linalg.solve(J, -R)
+        # least squares: a 3D vehicle may have DOFs the vertical contacts do not hold (lateral,
+        # yaw without creep forces), which make J singular; they stay where they are
+        step = np.linalg.lstsq(J, -R, rcond=None)[0]
         q += step[:nv]
         F += step[nv:]
         if np.max(np.abs(step[nv:])) < 1e-9 * max(1.0, np.max(Fs)):
