@@ -30,6 +30,7 @@ from track_twin.core.vehicles import (
     train_axle_positions,
     vehicle_names,
 )
+from track_twin.core.vehicles.ice3_3d import BUILTIN_PRESETS_3D
 from track_twin.scenario.presets import PRESET_DIR, load_preset, load_vehicle, preset_names
 
 REL = 1e-9  # see module docstring
@@ -364,10 +365,12 @@ def test_names_and_presets():
     assert vehicle_names() == (
         "moving-force", "moving-mass", "quarter-bogie", "half-bogie", "half-vehicle", "train", "paper-quarter-bogie",
     )
-    assert preset_names() == tuple(sorted(BUILTIN_PRESETS))
+    # the 3D presets share the directory (tests/core/vehicles/test_vehicle3d.py reads them)
+    assert preset_names() == tuple(sorted(BUILTIN_PRESETS + BUILTIN_PRESETS_3D))
     for p in preset_names():
         text = (PRESET_DIR / f"{p}.yaml").read_text()
         assert text.startswith("#") and "Source:" in text  # each file states its source
+    for p in BUILTIN_PRESETS:
         assert VehiclePreset.from_mapping(load_preset(p)).name == p
 
 
