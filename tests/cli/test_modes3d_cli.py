@@ -77,3 +77,9 @@ def test_bad_preset_file_is_one_line(capsys, tmp_path):
         "lateral_stiffness_n_per_m: 1.6e+5", "lateral_stiffness_n_per_m: -1.6e+5"))
     line = _one_line_error(capsys, "--preset", str(p))
     assert "`secondary.lateral_stiffness_n_per_m` must be > 0 N/m" in line
+
+
+def test_car_option_applies_to_the_2d_models_too(capsys):
+    rc, out, _ = _run(capsys, "--vehicle", "half-vehicle", "--car", "4")
+    assert rc == 0
+    assert "static wheel load 67934.2 N" in out  # (41 200 + 7 000 + 7 200) kg x g / 8

@@ -15,10 +15,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from track_twin.core.errors import ConfigError
 from track_twin.core.vehicles import GRAVITY_M_S2 as G
-from track_twin.core.vehicles import modes
+from track_twin.core.vehicles import build_vehicle, modes
 from track_twin.core.vehicles.ice3_3d import (
     PRESET_DIR_3D,
     Vehicle3DPreset,
@@ -425,3 +427,42 @@ def test_reader_refuses_what_it_does_not_read(tmp_path, text, match):
     with pytest.raises(ConfigError, match=match) as info:
         read_preset_file(p)
     assert re.search(r"line \d+", _one_line(info))
+
+
+# ------------------------------------------------------------------------------------------------
+# Properties over the parameter ranges
+# ------------------------------------------------------------------------------------------------
+
+_factor = st.floats(0.5, 2.0)
+
+
+@settings(max_examples=25, deadline=None, derandomize=True)
+@given(
+    k1=_factor, k2=_factor, ky2=_factor, ky1=_factor, h2=st.floats(0.7, 1.3), hc=st.floats(1.3, 2.2),
+    b2=st.floats(0.8, 1.3), arb=st.floats(0.0, 4e6), roll=_factor,
+)
+def test_properties_over_the_ranges(raw, k1, k2, ky2, ky1, h2, hc, b2, arb, roll):
+    """Whatever the 3D-only values, K stays symmetric semidefinite, the loads sum to the weight
+    and the vertical plane stays exactly the 2D half-vehicle built from the same numbers."""
+    r = copy.deepcopy(raw)
+    r["primary"]["vertical_stiffness_n_per_m"] *= k1
+    r["primary"]["lateral_stiffness_n_per_m"] *= ky1
+    r["secondary"]["vertical_stiffness_n_per_m"] *= k2
+    r["secondary"]["lateral_stiffness_n_per_m"] *= ky2
+    r["secondary"]["height_m"] = h2
+    r["secondary"]["lateral_semi_spacing_m"] = b2
+    r["anti_roll_bar_stiffness_n_m_per_rad"] = arb
+    r["cars"][1]["body_cog_height_m"] = hc
+    r["cars"][1]["body_roll_inertia_kg_m2"] *= roll
+    v = build_ice3_3d(r, car=2)
+    np.testing.assert_array_equal(v.K, v.K.T)
+    lam = np.linalg.eigvalsh(v.K)
+    assert lam.min() >= -REL * lam.max()
+    assert v.static_wheel_loads_n.sum() == pytest.approx(v.gravity_n.sum(), rel=REL)
+    two = copy.deepcopy(load_preset("ice3"))
+    two["bogie"]["primary_stiffness_n_per_m"] = r["primary"]["vertical_stiffness_n_per_m"]
+    two["secondary"]["stiffness_n_per_m"] = r["secondary"]["vertical_stiffness_n_per_m"]
+    m2 = modes(build_vehicle({"model": "half-vehicle", "car": 2}, two), C_H)
+    m3 = modes3d(v, C_H)
+    sym = _vertical_plane(m3, v.dof_names)
+    np.testing.assert_allclose(m3.frequencies_hz[sym], m2.frequencies_hz, rtol=REL)
