@@ -9,7 +9,7 @@ import re
 import pytest
 
 from track_twin.cli import main
-from track_twin.core.vehicles.ice3_3d import PRESET_DIR_3D
+from track_twin.scenario.presets import PRESET_DIR
 
 
 def _run(capsys, *argv):
@@ -47,7 +47,7 @@ def test_table_car_support_and_max_frequency(capsys):
 
 def test_preset_file(capsys, tmp_path):
     p = tmp_path / "mine.yaml"
-    p.write_text((PRESET_DIR_3D / "ice3-3d.yaml").read_text().replace("name: ice3-3d", "name: mine"))
+    p.write_text((PRESET_DIR / "ice3-3d.yaml").read_text().replace("name: ice3-3d", "name: mine"))
     rc, out, _ = _run(capsys, "--vehicle", "ice3-3d", "--preset", str(p))
     assert rc == 0 and "preset mine" in out.splitlines()[0]
 
@@ -63,7 +63,7 @@ def _one_line_error(capsys, *argv):
     "argv, match",
     [
         (["--car", "0"], "`car` must be in 1..8"),
-        (["--preset", "ice3"], "unknown 3D vehicle preset `ice3`"),
+        (["--preset", "ice3"], "`ice3` is a 2D vehicle preset"),
         (["--max-frequency", "-1"], "--max-frequency must be > 0 Hz"),
     ],
 )
@@ -73,7 +73,7 @@ def test_errors_are_one_line(capsys, argv, match):
 
 def test_bad_preset_file_is_one_line(capsys, tmp_path):
     p = tmp_path / "bad.yaml"
-    p.write_text((PRESET_DIR_3D / "ice3-3d.yaml").read_text().replace(
+    p.write_text((PRESET_DIR / "ice3-3d.yaml").read_text().replace(
         "lateral_stiffness_n_per_m: 1.6e+5", "lateral_stiffness_n_per_m: -1.6e+5"))
     line = _one_line_error(capsys, "--preset", str(p))
     assert "`secondary.lateral_stiffness_n_per_m` must be > 0 N/m" in line

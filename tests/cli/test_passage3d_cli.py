@@ -68,7 +68,7 @@ def test_passage_3d_survey_rails(capsys, cfg, tmp_path):
 
 
 @pytest.mark.parametrize("argv, msg", [
-    (["passage", "--model", "3d"], "3D ICE3 preset (ice3-3d) is not installed"),
+    (["passage", "--model", "3d", "--preset", "ice3"], "a vehicle preset applies to the 2D models"),
     (["passage", "--model", "3d", "--vehicle", "moving-force"], "no DOF to extrude"),
     (["passage", "--model", "3d", "--vehicle", "tram"], "unknown 3D vehicle"),
     (["passage", "--same-rails"], "--model 3d only"),

@@ -15,6 +15,7 @@ from track_twin.core.track3d import Track3D
 from track_twin.core.vehicles.extruded import HALF_SPACING_M, ROLL_GYRATION_M, extrude
 from track_twin.core.passage3d import run_passage_3d
 from track_twin.scenario.assemble import build_scenario
+from track_twin.scenario.presets import load_vehicle_3d
 
 
 def _freqs(M, K):
@@ -220,3 +221,30 @@ def test_a_dof_the_contacts_do_not_hold_is_left_alone():
     a, b = run_passage_3d(t3, v3, **kw), run_passage_3d(t3, lat, **kw)
     assert b.success and np.max(np.abs(b.vehicle_state_m[:, -1])) == 0.0
     assert np.allclose(a.contact_force_n, b.contact_force_n, rtol=0, atol=1e-6 * np.max(a.contact_force_n))
+
+
+def test_ice3_3d_on_identical_rails_gives_the_2d_half_vehicle_forces(half_vehicle):
+    """The 3D ICE3 car (lateral, roll and yaw DOFs, suspension from its 3D attachment points) on
+    equal rails: its vertical plane is the 2D ``half-vehicle`` of the same preset numbers (the
+    modes agree to 1e-9, tests/core/vehicles/test_vehicle3d.py) and the antisymmetric track is
+    not excited, so the wheel forces are the 2D model's.  The bound asked for is 2 %; measured
+    here: 2.8e-6 of the peak, held at 1e-5.  The car's M, C and K have no term between the
+    vertical-plane DOFs and the lateral/roll/yaw ones (checked below, exactly 0), yet the loop's
+    left and right forces drift apart by ~2e-6 of the peak over the run: numerical, from solving
+    the car's stiff lateral/roll block with the vertical one, not a modelling difference."""
+    s = half_vehicle
+    r2 = s.run()
+    v3 = load_vehicle_3d("ice3-3d")
+    vertical = [i for i, n in enumerate(v3.dof_names) if n.endswith(("bounce", "pitch"))]
+    other = [i for i in range(v3.n_dofs) if i not in vertical]
+    for A in (v3.M, v3.C, v3.K):
+        assert not np.any(A[np.ix_(vertical, other)])
+    r3 = run_passage_3d(Track3D(s.track.config), v3, passage=s.passage, integration=s.integration,
+                        hertz_coefficient=s.hertz_coefficient, irregularity=(s.profile, s.profile))
+    assert r3.success and r2.success
+    F2, F3 = r2.contact_force_n, r3.contact_force_n
+    assert F3.shape[1] == 2 * F2.shape[1]
+    peak = np.max(F2)
+    assert r2.dynamic_amplification > 1.3
+    for rail in (0, 1):
+        assert np.max(np.abs(F3[:, rail::2] - F2)) < 1e-5 * peak

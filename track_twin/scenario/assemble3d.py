@@ -32,6 +32,7 @@ from ..core.vehicles.extruded import extrude
 from ..core.vehicles.model3d import Vehicle3DModel
 from .assemble import Scenario, build_scenario, vehicle_with_contact
 from .config import section
+from .presets import load_vehicle_3d
 
 __all__ = ["ICE3_3D", "RIGHT_SEED_OFFSET", "Scenario3D", "vehicle_3d", "vehicle_3d_names", "build_scenario_3d",
            "vehicle_2d_of"]
@@ -60,12 +61,7 @@ def vehicle_3d(config: Mapping[str, Any] | None, name: str | None = None,
     if name == ICE3_3D:
         if preset is not None:
             raise ConfigError("a vehicle preset applies to the 2D models; the 3D ICE3 has its own preset")
-        try:
-            from ..core.vehicles.ice3_3d import build_ice3_3d
-        except ImportError:
-            raise ConfigError("the 3D ICE3 preset (ice3-3d) is not installed in this build; "
-                              "choose a 2D model to extrude (e.g. half-vehicle)") from None
-        model = build_ice3_3d(preset=ICE3_3D)
+        model = load_vehicle_3d(ICE3_3D)
     elif name in vehicle_names():
         v2, _ = vehicle_with_contact(config, vehicle=name, preset=preset)
         model = extrude(v2)

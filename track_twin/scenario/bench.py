@@ -15,8 +15,7 @@ noisy machine even when the absolute times drift:
   with opening supports against the plain passage (``ratio_one_void``) and against the numpy
   reference loop (``speedup_c_over_numpy_voids``);
 * ``passage_3d`` — one car at 360 km/h over the 90 m section (from 10 to 80 m) on the two-rail
-  track (:mod:`track_twin.core.passage3d`: the 3D ICE3 ``ice3-3d`` when installed, else the
-  ICE3 half-vehicle extruded to two rails), independent left/right German-low profiles, against
+  track (:mod:`track_twin.core.passage3d`, the 3D ICE3 car ``ice3-3d``), independent left/right German-low profiles, against
   the 2D coupled passage of the same car (the ICE3 half-vehicle, C kernel when built) over the
   mean of the rails, alternated in the same run: ``ratio_3d_over_2d`` (cold: set-up, static
   start and run-in included, as for one ``track-twin passage``), to be <= 20;
@@ -211,15 +210,11 @@ def run_benchmarks(quick: bool = False, repeat: int = 7) -> dict[str, Any]:
 def passage_3d_case(span: dict, repeat: int = 3) -> dict[str, Any]:
     """The 3D passage of one car against the 2D coupled passage of the same car, cold, best of
     ``repeat`` each, alternated (see the module docstring)."""
-    from ..core.errors import ConfigError
     from .assemble3d import build_scenario_3d
 
-    try:
-        build = lambda: build_scenario_3d({"passage": span}, speed_kmh=360.0)  # noqa: E731
-        build()
-    except ConfigError:  # the 3D ICE3 preset is not installed: its 2D model extruded
-        build = lambda: build_scenario_3d({"passage": span}, vehicle="half-vehicle",  # noqa: E731
-                                          preset="ice3", speed_kmh=360.0)
+    def build():
+        return build_scenario_3d({"passage": span}, speed_kmh=360.0)
+
     t3, t2 = [], []
     for _ in range(repeat):
         sc = build()

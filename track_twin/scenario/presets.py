@@ -11,6 +11,8 @@ Built-in presets (each file states its source in a comment):
 ``paper-quarter-bogie``
     The 1/4 bogie derived to reproduce the paper's 220.9 Hz and 3.82 Hz: builds the moving
     force, the moving mass and the 1/4 bogie.
+``ice3-3d``
+    One ICE3 car as a 3D multibody vehicle (:func:`load_vehicle_3d`).
 
 A preset may also be given as the path of a YAML file with the same layout.
 """
@@ -23,6 +25,8 @@ from typing import Any, Mapping
 from .config import load_yaml_file
 
 from ..core.errors import ConfigError
+from ..core.vehicles.ice3_3d import BUILTIN_PRESETS_3D, Vehicle3DPreset, build_ice3_3d
+from ..core.vehicles.model3d import Vehicle3DModel
 from ..core.vehicles import (
     BUILTIN_PRESETS,
     VehicleConfig,
@@ -32,7 +36,7 @@ from ..core.vehicles import (
     vehicle_names,
 )
 
-__all__ = ["PRESET_DIR", "preset_names", "preset_path", "load_preset", "load_vehicle"]
+__all__ = ["PRESET_DIR", "preset_names", "preset_path", "load_preset", "load_vehicle", "load_preset_3d", "load_vehicle_3d"]
 
 #: Directory of the built-in vehicle presets.
 PRESET_DIR = Path(__file__).resolve().parents[1] / "data" / "vehicles"
@@ -53,7 +57,7 @@ def preset_path(name_or_path: str | Path) -> Path:
         built-in names).
     """
     text = str(name_or_path)
-    if text in BUILTIN_PRESETS:
+    if text in BUILTIN_PRESETS or text in BUILTIN_PRESETS_3D:
         return PRESET_DIR / f"{text}.yaml"
     p = Path(text)
     if p.suffix in (".yaml", ".yml") and p.is_file():
@@ -112,3 +116,39 @@ def _checked_name(name: str) -> str:
     if name not in vehicle_names():
         raise ConfigError(f"unknown vehicle `{name}` (choices: {', '.join(vehicle_names())})")
     return name
+
+
+def load_preset_3d(name_or_path: str | Path = "ice3-3d") -> Vehicle3DPreset:
+    """Read and validate a 3D vehicle preset: a shipped name (``ice3-3d``) or a YAML file.
+
+    Raises
+    ------
+    ConfigError
+        Unknown preset, unreadable file, invalid YAML or invalid data (one line).
+    """
+    text = str(name_or_path)
+    if text in BUILTIN_PRESETS:
+        raise ConfigError(f"`{text}` is a 2D vehicle preset; the 3D ones: {', '.join(BUILTIN_PRESETS_3D)}")
+    if text not in BUILTIN_PRESETS_3D and not text.endswith((".yaml", ".yml")):
+        raise ConfigError(
+            f"unknown 3D vehicle preset `{text}` (choices: {', '.join(BUILTIN_PRESETS_3D)}, or a preset .yaml file)"
+        )
+    return Vehicle3DPreset.from_mapping(load_preset(text))
+
+
+def load_vehicle_3d(name_or_path: str | Path = "ice3-3d", car: int | None = None) -> Vehicle3DModel:
+    """Build the 3D ICE3 multibody vehicle from a shipped preset name or a preset file.
+
+    Parameters
+    ----------
+    name_or_path : str or Path
+        ``ice3-3d`` (the shipped preset) or the path of a YAML file of the same layout.
+    car : int, optional
+        Car of the consist (1-based); default: the preset's ``default_car``.
+
+    Raises
+    ------
+    ConfigError
+        Unknown preset or car, or invalid data (one line).
+    """
+    return build_ice3_3d(load_preset_3d(name_or_path), car=car)

@@ -21,28 +21,21 @@ from hypothesis import strategies as st
 from track_twin.core.errors import ConfigError
 from track_twin.core.vehicles import GRAVITY_M_S2 as G
 from track_twin.core.vehicles import build_vehicle, modes
-from track_twin.core.vehicles.ice3_3d import (
-    PRESET_DIR_3D,
-    Vehicle3DPreset,
-    build_ice3_3d,
-    read_preset_file,
-    static_state_3d,
-)
+from track_twin.core.vehicles.ice3_3d import Vehicle3DPreset, build_ice3_3d, static_state_3d
 from track_twin.core.vehicles.modal3d import modes3d
 from track_twin.core.vehicles.model3d import CONTACT_SPACING_M, LEFT_RAIL, RIGHT_RAIL
-from track_twin.scenario.config import load_yaml_file
-from track_twin.scenario.presets import load_preset, load_vehicle
+from track_twin.scenario.presets import PRESET_DIR, load_preset, load_vehicle, load_vehicle_3d
 
 REL = 1e-9
 C_H = 9.3768e10  # N/m^1.5: paper eq. 2 (tests/core/test_contact.py checks it)
-PRESET_FILE = PRESET_DIR_3D / "ice3-3d.yaml"
+PRESET_FILE = PRESET_DIR / "ice3-3d.yaml"
 DOCS = Path(__file__).resolve().parents[3] / "docs" / "vehicle3d.md"
 ROTATIONAL = ("lateral", "roll", "yaw")  # the motions outside the vertical plane
 
 
 @pytest.fixture(scope="module")
 def raw():
-    return read_preset_file(PRESET_FILE)
+    return load_preset("ice3-3d")
 
 
 @pytest.fixture(scope="module")
@@ -52,7 +45,7 @@ def preset(raw):
 
 @pytest.fixture(scope="module")
 def car2():
-    return build_ice3_3d()
+    return load_vehicle_3d()
 
 
 def _with(raw, path, value):
@@ -81,8 +74,7 @@ def _one_line(exc_info):
 # ------------------------------------------------------------------------------------------------
 
 
-def test_core_reader_equals_yaml(raw):
-    assert raw == load_yaml_file(PRESET_FILE, "vehicle preset")
+def test_preset_file_states_its_source():
     text = PRESET_FILE.read_text()
     assert text.startswith("#") and "Source:" in text
 
@@ -110,8 +102,8 @@ def test_shared_numbers_are_the_2d_presets(preset):
 def test_builder_takes_name_mapping_file_and_data(raw, preset, car2, tmp_path):
     p = tmp_path / "copy.yaml"
     p.write_text(PRESET_FILE.read_text())
-    for arg in (raw, preset, str(p), p):
-        v = build_ice3_3d(arg, car=2)
+    for v in (build_ice3_3d(raw, car=2), build_ice3_3d(preset, car=2),
+              load_vehicle_3d(str(p), car=2), load_vehicle_3d(p, car=2)):
         np.testing.assert_array_equal(v.K, car2.K)
         np.testing.assert_array_equal(v.M, car2.M)
 
@@ -221,7 +213,7 @@ def test_roll_lateral_coupling_from_spring_heights(car2, preset):
 
 @pytest.mark.parametrize("car", [1, 2, 4])
 def test_static_loads(car, preset):
-    v = build_ice3_3d(car=car)
+    v = load_vehicle_3d(car=car)
     c = preset.car(car)
     weight = (c.body_mass_kg + 2 * preset.bogie.mass_kg + 4 * preset.wheelset.mass_kg) * G
     P = v.static_wheel_loads_n
@@ -270,7 +262,7 @@ def _vertical_plane(m, names):
 @pytest.mark.parametrize("car", [2, 4])
 def test_vertical_plane_is_the_2d_half_vehicle(support, car):
     """Symmetric vertical-plane motion decouples: its modes are the 2D half-vehicle's exactly."""
-    v = build_ice3_3d(car=car)
+    v = load_vehicle_3d(car=car)
     m3 = modes3d(v, C_H, support=support)
     m2 = modes(load_vehicle({"model": "half-vehicle", "car": car}), C_H, support=support)
     sym = _vertical_plane(m3, v.dof_names)
@@ -400,33 +392,20 @@ def test_bad_preset_is_one_line(raw, path, value, match):
 @pytest.mark.parametrize("car", [0, 9, True, 2.0])
 def test_bad_car(car):
     with pytest.raises(ConfigError, match=r"`car` must be in 1..8") as info:
-        build_ice3_3d(car=car)
+        load_vehicle_3d(car=car)
     _one_line(info)
 
 
 def test_unknown_preset_name():
     with pytest.raises(ConfigError, match=r"unknown 3D vehicle preset `ice4` \(choices: ice3-3d") as info:
-        build_ice3_3d("ice4")
+        load_vehicle_3d("ice4")
     _one_line(info)
 
 
-@pytest.mark.parametrize(
-    "text, match",
-    [
-        ("name: x\n\tk: 1\n", "tabs"),
-        ("name: &a x\n", "outside the plain preset layout"),
-        ("a:\n  - {b: {c: 1}}\n", "nested flow"),
-        ("a: 1\na: 2\n", "duplicate key `a`"),
-        ("a:\n  b: 1\n    c: 2\n", "unexpected indentation"),
-        ("just text\n", "is not `key: value`"),
-    ],
-)
-def test_reader_refuses_what_it_does_not_read(tmp_path, text, match):
-    p = tmp_path / "p.yaml"
-    p.write_text(text)
-    with pytest.raises(ConfigError, match=match) as info:
-        read_preset_file(p)
-    assert re.search(r"line \d+", _one_line(info))
+def test_two_d_preset_is_not_a_3d_one():
+    with pytest.raises(ConfigError, match=r"`ice3` is a 2D vehicle preset") as info:
+        load_vehicle_3d("ice3")
+    _one_line(info)
 
 
 # ------------------------------------------------------------------------------------------------

@@ -8,10 +8,10 @@ import numpy as np
 
 from ...core.errors import ConfigError
 from ...core.vehicles import modes, vehicle_names
-from ...core.vehicles.ice3_3d import BUILTIN_PRESETS_3D, PRESET_DIR_3D, Vehicle3DPreset, build_ice3_3d, read_preset_file
+from ...core.vehicles.ice3_3d import BUILTIN_PRESETS_3D, build_ice3_3d
 from ...core.vehicles.modal3d import modes3d
-from ...scenario.config import load_yaml_file
-from ...scenario.presets import load_vehicle
+
+from ...scenario.presets import load_preset_3d, load_vehicle
 from ..api import add_config, add_json, config_of, emit, section
 
 HELP = "eigenfrequencies and mode shapes of a vehicle model"
@@ -150,23 +150,12 @@ def _lines(vehicle, m, result):
 # ------------------------------------------------------------------------------------------------
 
 
-def _preset_3d(name: str | None) -> Vehicle3DPreset:
-    text = name or BUILTIN_PRESETS_3D[0]
-    if text in BUILTIN_PRESETS_3D:
-        return Vehicle3DPreset.from_mapping(read_preset_file(PRESET_DIR_3D / f"{text}.yaml"))
-    if not text.endswith((".yaml", ".yml")):
-        raise ConfigError(
-            f"unknown 3D vehicle preset `{text}` (choices: {', '.join(BUILTIN_PRESETS_3D)}, or a preset .yaml file)"
-        )
-    return Vehicle3DPreset.from_mapping(load_yaml_file(text, "vehicle preset"))
-
-
 def _run_3d(args: argparse.Namespace) -> int:
     if not args.max_frequency > 0.0:
         raise ConfigError(f"--max-frequency must be > 0 Hz, got {args.max_frequency:g}")
     config = config_of(args)
     contact = section(config, "contact")
-    preset = _preset_3d(args.preset)
+    preset = load_preset_3d(args.preset or BUILTIN_PRESETS_3D[0])
     car_no = preset.default_car if args.car is None else args.car
     car = preset.car(car_no)
     vehicle = build_ice3_3d(preset, car=car_no)

@@ -71,36 +71,29 @@ Conventions
 
 Reading presets
 ---------------
-The core reads no YAML library: :func:`read_preset_file` reads the plain block layout the shipped
-file uses (mappings by indentation, ``- {…}`` list items, comments) and refuses anything else in
-one line; :func:`track_twin.scenario.config.load_yaml_file` reads any YAML file into the mapping
-:meth:`Vehicle3DPreset.from_mapping` validates (a test holds both readers equal on the shipped
-file).
+The core reads no files: :func:`track_twin.scenario.presets.load_vehicle_3d` reads a shipped name
+or a YAML file with the project's YAML reader, and :meth:`Vehicle3DPreset.from_mapping`
+validates the mapping.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import re
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 
 from ..errors import ConfigError
-from ..limits import read_text_limited
 from ..params import Config, param
 from .model import GRAVITY_M_S2
 from .model3d import CONTACT_SPACING_M, LEFT_RAIL, RIGHT_RAIL, Vehicle3DModel
 
 __all__ = [
     "BUILTIN_PRESETS_3D",
-    "PRESET_DIR_3D",
     "MOTIONS",
     "Vehicle3DPreset",
     "build_ice3_3d",
-    "read_preset_file",
     "static_state_3d",
     "StaticState3D",
 ]
@@ -110,14 +103,10 @@ _NAN = float("nan")
 #: 3D presets shipped in ``track_twin/data/vehicles/<name>.yaml``.
 BUILTIN_PRESETS_3D: tuple[str, ...] = ("ice3-3d",)
 
-#: Directory of the shipped presets.
-PRESET_DIR_3D = Path(__file__).resolve().parents[2] / "data" / "vehicles"
 
 #: Motion names, in DOF order within a body (a wheelset has only bounce and roll).
 MOTIONS: tuple[str, ...] = ("lateral", "bounce", "roll", "pitch", "yaw")
 
-#: Largest preset file read, bytes (the shipped one is ~6 kB).
-_MAX_PRESET_BYTES = 1 << 20
 
 _ROT = "N m/rad"
 _ROT_MAX = 1e10  # rotational stiffness bound: the unit has no default range
@@ -320,161 +309,15 @@ class Vehicle3DPreset:
         return self.cars[int(index) - 1]
 
 
-# ------------------------------------------------------------------------------------------------
-# Reading the shipped layout without a YAML library
-# ------------------------------------------------------------------------------------------------
-
-_NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
-_KEY = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*):(?:\s+(.*))?$")
-
-
-def _strip_comment(line: str) -> str:
-    quote = None
-    for i, ch in enumerate(line):
-        if quote:
-            if ch == quote:
-                quote = None
-        elif ch in "\"'":
-            quote = ch
-        elif ch == "#" and (i == 0 or line[i - 1] in " \t"):
-            return line[:i].rstrip()
-    return line.rstrip()
-
-
-def _scalar(text: str, where: str) -> Any:
-    text = text.strip()
-    if len(text) >= 2 and text[0] == text[-1] and text[0] in "\"'":
-        return text[1:-1]
-    if text in ("null", "~", ""):
-        return None
-    if text in ("true", "false"):
-        return text == "true"
-    if _NUMBER.match(text):
-        return int(text) if re.fullmatch(r"[-+]?\d+", text) else float(text)
-    if any(c in text for c in "{}[],&*!|>%@`"):
-        raise ConfigError(f"{where}: `{text}` is outside the plain preset layout (use a YAML reader)")
-    return text
-
-
-def _split_flow(body: str, where: str) -> list[str]:
-    parts, cur, quote = [], "", None
-    for ch in body:
-        if quote:
-            cur += ch
-            if ch == quote:
-                quote = None
-        elif ch in "\"'":
-            quote = ch
-            cur += ch
-        elif ch == ",":
-            parts.append(cur)
-            cur = ""
-        elif ch in "{}[]":
-            raise ConfigError(f"{where}: nested flow collections are outside the plain preset layout")
-        else:
-            cur += ch
-    if quote:
-        raise ConfigError(f"{where}: unterminated quote")
-    if cur.strip():
-        parts.append(cur)
-    return parts
-
-
-def _flow_mapping(text: str, where: str) -> dict[str, Any]:
-    text = text.strip()
-    if not (text.startswith("{") and text.endswith("}")):
-        raise ConfigError(f"{where}: a list item must be a `{{key: value, ...}}` mapping")
-    out: dict[str, Any] = {}
-    for part in _split_flow(text[1:-1], where):
-        key, sep, value = part.partition(":")
-        key = key.strip()
-        if not sep or not _KEY.match(f"{key}:"):
-            raise ConfigError(f"{where}: `{part.strip()}` is not `key: value`")
-        if key in out:
-            raise ConfigError(f"{where}: duplicate key `{key}`")
-        out[key] = _scalar(value, where)
-    return out
-
-
-def read_preset_file(path: str | Path) -> dict[str, Any]:
-    """Read a preset in the plain block layout of the shipped files into a mapping.
-
-    The layout: ``key: scalar`` lines, ``key:`` followed by a more indented block (a mapping,
-    or a list of ``- {key: value, ...}`` items), ``#`` comments.  Scalars: numbers, quoted or
-    bare strings, ``null``, ``true``/``false``.  Anything else (anchors, multi-line strings,
-    nested flow collections) raises: read such a file with a YAML reader and pass the mapping.
-
-    Raises
-    ------
-    ConfigError
-        One line naming the file and line.
-    """
-    text = read_text_limited(path, what="vehicle preset", max_bytes=_MAX_PRESET_BYTES, error=ConfigError)
-    root: dict[str, Any] = {}
-    # stack of (indent, container); a pending key waits for its block to say mapping or list
-    stack: list[tuple[int, Any]] = [(-1, root)]
-    pending: tuple[int, dict, str] | None = None
-    for n, raw in enumerate(text.splitlines(), start=1):
-        where = f"vehicle preset {path}, line {n}"
-        if "\t" in raw[: len(raw) - len(raw.lstrip())]:
-            raise ConfigError(f"{where}: tabs in indentation")
-        line = _strip_comment(raw)
-        if not line.strip():
-            continue
-        indent = len(line) - len(line.lstrip())
-        body = line.strip()
-        if pending is not None:
-            p_indent, p_parent, p_key = pending
-            if indent <= p_indent:
-                p_parent[p_key] = None
-            else:
-                p_parent[p_key] = [] if body.startswith("- ") else {}
-                stack.append((indent, p_parent[p_key]))
-            pending = None
-        while stack and indent < stack[-1][0]:
-            stack.pop()
-        top_indent, container = stack[-1]
-        if indent != top_indent and top_indent >= 0:
-            raise ConfigError(f"{where}: unexpected indentation")
-        if top_indent < 0 and indent != 0:
-            raise ConfigError(f"{where}: unexpected indentation")
-        if body.startswith("- "):
-            if not isinstance(container, list):
-                raise ConfigError(f"{where}: a list item where a `key: value` is expected")
-            container.append(_flow_mapping(body[2:], where))
-            continue
-        if isinstance(container, list):
-            raise ConfigError(f"{where}: `key: value` inside a list")
-        m = _KEY.match(body)
-        if not m:
-            raise ConfigError(f"{where}: `{body[:40]}` is not `key: value`")
-        key, value = m.group(1), m.group(2)
-        if key in container:
-            raise ConfigError(f"{where}: duplicate key `{key}`")
-        if value is None or value == "":
-            pending = (indent, container, key)
-        else:
-            container[key] = _scalar(value, where)
-    if pending is not None:
-        pending[1][pending[2]] = None
-    return root
-
-
-def _resolve_preset(preset: str | Path | Mapping[str, Any] | Vehicle3DPreset) -> Vehicle3DPreset:
+def _resolve_preset(preset: Mapping[str, Any] | Vehicle3DPreset) -> Vehicle3DPreset:
     if isinstance(preset, Vehicle3DPreset):
         return preset
     if isinstance(preset, Mapping):
         return Vehicle3DPreset.from_mapping(preset)
-    text = str(preset)
-    if text in BUILTIN_PRESETS_3D:
-        path = PRESET_DIR_3D / f"{text}.yaml"
-    elif text.endswith((".yaml", ".yml")) and Path(text).is_file():
-        path = Path(text)
-    else:
-        raise ConfigError(
-            f"unknown 3D vehicle preset `{text}` (choices: {', '.join(BUILTIN_PRESETS_3D)}, or a preset .yaml file)"
-        )
-    return Vehicle3DPreset.from_mapping(read_preset_file(path))
+    # names and files are read outside the core (track_twin.scenario.presets.load_vehicle_3d)
+    raise ConfigError(
+        f"a 3D vehicle preset must be a mapping or Vehicle3DPreset, got {type(preset).__name__}"
+    )
 
 
 # ------------------------------------------------------------------------------------------------
@@ -554,15 +397,16 @@ def _suspension(asm: _Assembler3D, a: _Body, b: _Body, x_m: float, s: _Suspensio
 
 
 def build_ice3_3d(
-    preset: str | Path | Mapping[str, Any] | Vehicle3DPreset = "ice3-3d", car: int | None = None
+    preset: Mapping[str, Any] | Vehicle3DPreset, car: int | None = None
 ) -> Vehicle3DModel:
     r"""One ICE3 / AVE S103 car as a 3D multibody vehicle (23 DOFs, 8 contacts).
 
     Parameters
     ----------
-    preset : str, Path, mapping or Vehicle3DPreset
-        A shipped preset name (``"ice3-3d"``), the path of a preset file in the plain layout
-        (:func:`read_preset_file`), a mapping read from YAML, or validated data.
+    preset : mapping or Vehicle3DPreset
+        The preset's data: a mapping read from its YAML file
+        (:func:`track_twin.scenario.presets.load_preset`) or validated data.
+        :func:`track_twin.scenario.presets.load_vehicle_3d` reads a shipped name or a file.
     car : int, optional
         Car of the consist (1-based); default: the preset's ``default_car`` (car 2, an
         intermediate car, for ``ice3-3d``).
