@@ -64,6 +64,8 @@ setup(
         "live": ["foxglove-sdk>=0.30"],
         # track-twin line predict --dask / --scheduler: sections on a Dask cluster
         "cluster": ["dask>=2024.1", "distributed>=2024.1"],
+        # track-twin export --to ifc: section.ifc (IFC 4.3)
+        "ifc": ["ifcopenshell>=0.8"],
     },
     zip_safe=False,
     maintainer="track_twin developers",

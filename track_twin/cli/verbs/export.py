@@ -3,7 +3,8 @@
 Reads one or more ``prediction.json`` (of ``predict`` or ``run``) and the config's ``section``
 (line, track, chainage of x = 0, direction, optional WGS84 alignment) and ``quality``, and writes
 into DIR ``segments.csv`` (one row per 200 m segment and date), ``exceptions.csv`` (isolated
-defects), ``maintenance.csv`` (work extents) and, with an alignment, ``segments.geojson``.
+defects), ``maintenance.csv`` (work extents), with an alignment ``segments.geojson`` and, with
+ifcopenshell installed, ``section.ifc`` (IFC 4.3).
 Every file is written to a temporary name and renamed when all are complete.
 """
 
@@ -16,11 +17,12 @@ from pathlib import Path
 from ... import __version__
 from ...assets.conditions import config_hash, from_prediction, load_result, maintenance_extents
 from ...assets.geodesy import Alignment
+from ...assets.ifc import ifc_text, require_ifcopenshell
 from ...assets.writers import exceptions_csv, geojson, geojson_text, maintenance_csv, segments_csv, write_files
 from ...core.errors import InputError
 from ..api import add_config, check_output_dir, config_of, section, speed_kmh
 
-HELP = "export a prediction's segment conditions, defects and work extents on the line's chainage (CSV, GeoJSON)"
+HELP = "export a prediction's segment conditions, defects and work extents on the line's chainage (CSV, GeoJSON, IFC 4.3)"
 DESCRIPTION = __doc__.split("\n\n")[0]
 
 
@@ -33,9 +35,10 @@ def _iso_date(text: str) -> str:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("results", nargs="+", metavar="RESULT", help="prediction.json of predict or run")
-    parser.add_argument("--to", choices=("csv", "geojson", "all"), default="all",
-                        help="csv: the three tables; geojson: segments.geojson; all: both (GeoJSON when the "
-                             "config has an alignment)")
+    parser.add_argument("--to", choices=("csv", "geojson", "ifc", "all"), default="all",
+                        help="csv: the three tables; geojson: segments.geojson; ifc: section.ifc (IFC 4.3, needs "
+                             "ifcopenshell); all: every one that can be written (GeoJSON when the config has an "
+                             "alignment, IFC when ifcopenshell is installed)")
     parser.add_argument("--out", required=True, metavar="DIR", help="output directory (created)")
     parser.add_argument("--by", type=_iso_date, metavar="DATE",
                         help="date of the probability of reaching IL (needs a forecast; empty otherwise)")
@@ -55,6 +58,15 @@ def run(args: argparse.Namespace) -> int:
     sec = section(config, "section")
     quality = section(config, "quality")
     want_geo = args.to in ("geojson", "all")
+    want_ifc = args.to in ("ifc", "all")
+    ifc_missing = None
+    if want_ifc:
+        try:
+            require_ifcopenshell()
+        except InputError as exc:
+            if args.to == "ifc":
+                raise
+            ifc_missing, want_ifc = str(exc), False
     alignment = None
     if sec.alignment:
         alignment = Alignment(sec.alignment, sec.alignment_start_km * 1e3)
@@ -81,6 +93,8 @@ def run(args: argparse.Namespace) -> int:
         files["maintenance.csv"] = maintenance_csv(maintenance_extents(data))
     if want_geo and alignment is not None:
         files["segments.geojson"] = geojson_text(geojson(data.rows, data.exceptions, alignment))
+    if want_ifc:
+        files["section.ifc"] = ifc_text(data, alignment, prov)
     written = write_files(out, files)
     print(f"exported {len(data.rows)} segment row(s), {len(data.exceptions)} exception(s) of line {sec.line_id} "
           f"track {sec.track_id}, km {data.section_from_m / 1e3:.3f}-{data.section_to_m / 1e3:.3f}:")
@@ -88,5 +102,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"  {p}")
     if want_geo and alignment is None:
         print("  (no segments.geojson: the config's section has no alignment)")
+    if ifc_missing:
+        print(f"  (no {ifc_missing})")
     print("  forecast columns empty: a prediction has no forecast bands")
     return 0
