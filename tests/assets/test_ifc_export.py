@@ -35,9 +35,11 @@ def _config(tmp_path: Path, **section) -> str:
     return str(p)
 
 
-def _errors(f) -> list:
+def _errors(f, rules: bool = False) -> list:
+    """ifcopenshell's schema validation (types, cardinalities, required attributes; with
+    ``rules`` also the schema's WHERE rules, which take ~5 s here)."""
     log = ifcopenshell.validate.json_logger()
-    ifcopenshell.validate.validate(f, log, express_rules=True)  # the schema and its WHERE rules
+    ifcopenshell.validate.validate(f, log, express_rules=rules)
     return log.statements
 
 
@@ -62,7 +64,7 @@ def exported(tmp_path_factory):
 def test_ifc_opens_and_passes_schema_validation(exported):
     f, _ = exported
     assert f.schema_identifier == "IFC4X3_ADD2"
-    assert _errors(f) == []
+    assert _errors(f, rules=True) == []
     # the check bites: a relationship without its required relating object is reported
     f2 = ifcopenshell.file.from_string(f.to_string())
     f2.create_entity("IfcRelAggregates", GlobalId=ifcopenshell.guid.new())

@@ -27,13 +27,14 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..core.en13848 import CLASSES, QualityConfig, evaluate, limits_for, severity_of
+from ..core.en13848 import CLASSES, Limits, QualityConfig, evaluate, limits_for, severity_of
 from ..core.errors import InputError
 from ..core.profile import Profile
 from .section import SectionConfig, chainage_m
 
 __all__ = ["ExportData", "LIMIT_NAMES", "SEGMENT_COLUMNS", "EXCEPTION_COLUMNS", "MAINTENANCE_COLUMNS",
-           "config_hash", "from_prediction", "load_result", "maintenance_extents", "recommend"]
+           "config_hash", "from_forecast", "from_prediction", "load_result", "maintenance_extents", "read_result",
+           "recommend"]
 
 #: The EN 13848-5 limit a class means.
 LIMIT_NAMES = {"alert": "AL", "intervention": "IL", "immediate_action": "IAL"}
@@ -62,24 +63,49 @@ class ExportData:
     exceptions: list[dict[str, Any]] = field(default_factory=list)
     section_from_m: float = math.inf
     section_to_m: float = -math.inf
+    #: a forecast's section-wide values (the IFC project's ``TrackTwin_Forecast``), or None
+    forecast: dict[str, Any] | None = None
 
     def extend(self, other: "ExportData") -> None:
         self.rows += other.rows
         self.exceptions += other.exceptions
         self.section_from_m = min(self.section_from_m, other.section_from_m)
         self.section_to_m = max(self.section_to_m, other.section_to_m)
+        if other.forecast is not None:
+            if self.forecast is not None:
+                raise InputError("more than one forecast among the results: export one forecast at a time")
+            self.forecast = other.forecast
 
 
-def load_result(path: str | Path) -> dict:
-    """Read a result JSON and check it is a prediction with rail levels.
+#: The file a result directory holds, per kind.
+RESULT_FILES = {"prediction": "prediction.json", "forecast": "forecast.json", "replay": "replay.json"}
+
+
+def read_result(path: str | Path) -> tuple[str, dict]:
+    """Read a result (a JSON file, or a directory holding one of :data:`RESULT_FILES`) and say
+    what it is: ``("prediction" | "forecast" | "replay", data)``.
 
     Raises
     ------
     InputError
-        Not readable, not JSON, not a prediction (a replay report is named as such), or
-        written without the rail levels (nothing to judge).
+        Not readable, not JSON, none of the three, or a prediction without rail levels.
     """
     p = Path(path)
+    if p.is_dir():
+        found = [p / n for n in RESULT_FILES.values() if (p / n).is_file()]
+        if len(found) != 1:
+            raise InputError(f"{p}: a directory with {'none' if not found else 'more than one'} of "
+                             f"{', '.join(RESULT_FILES.values())}: name the file")
+        p = found[0]
+    data = _read_json(p)
+    if "blocks" in data and "surveys" in data:
+        return "replay", data
+    if isinstance(data.get("segments"), list) and "horizon" in data and "reach" in data:
+        return "forecast", data
+    return "prediction", load_result(p, data)
+
+
+def _read_json(p: Path) -> dict:
     try:
         text = p.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
@@ -90,9 +116,23 @@ def load_result(path: str | Path) -> dict:
         raise InputError(f"{p}: not JSON ({exc.msg} at line {exc.lineno})") from None
     if not isinstance(data, dict):
         raise InputError(f"{p}: not a result (a JSON object is expected)")
+    return data
+
+
+def load_result(path: str | Path, data: dict | None = None) -> dict:
+    """Read a result JSON and check it is a prediction with rail levels.
+
+    Raises
+    ------
+    InputError
+        Not readable, not JSON, not a prediction (a replay report is named as such), or
+        written without the rail levels (nothing to judge).
+    """
+    p = Path(path)
+    if data is None:
+        data = _read_json(p)
     if "blocks" in data and "surveys" in data:
-        raise InputError(f"{p}: a replay report has no rail level per segment to judge; export the prediction "
-                         f"(prediction.json of predict or run) instead")
+        raise InputError(f"{p}: a replay report, not a prediction (export it with read_result)")
     if not isinstance(data.get("records"), list) or not isinstance(data.get("grid_x_m"), list):
         raise InputError(f"{p}: not a prediction.json of predict or run (no records and grid_x_m)")
     if not data["records"] or any(not isinstance(r, dict) or not isinstance(r.get("level_m"), list)
@@ -252,4 +292,96 @@ def maintenance_extents(data: ExportData) -> list[dict[str, Any]]:
             continue
         out.append({"line_id": r["line_id"], "track_id": r["track_id"], "km_from": r["covered_km_from"],
                     "km_to": r["covered_km_to"], "date": date, "action": kind, "reason": reason})
+    return out
+
+
+_Q = (("p05", "p5"), ("median", "p50"), ("p95", "p95"))
+
+
+def _num(v: Any, what: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise InputError(f"the forecast's {what} is not a number: {v!r}")
+    return float(v)
+
+
+def from_forecast(
+    fc: Mapping[str, Any], section: SectionConfig, *, provenance: Mapping[str, str] | None = None,
+    by_date: str | None = None,
+) -> ExportData:
+    """Segment rows (``source`` = ``forecast``) of a ``forecast.json`` of ``track-twin forecast``.
+
+    One row per segment, at the last survey (``date``, ``load_cycles`` since the first survey):
+    SD of D1 (median now), D1 max (median over the draws of the segment's max |D1| now) and
+    where the posterior-mean |D1| is largest, the class they give with the forecast's limits,
+    and the forecast's cycles and dates at which the segment's D1 max reaches AL and IL at
+    5/50/95 %. ``p_il_by`` is the share of the forecast's draws that reach IL in the segment by
+    ``by_date`` (default: the forecast's own ``by_date``; there it equals its ``p_reach_il_by_date``);
+    the action follows (:func:`recommend`). SD of D2 is empty: the forecast models the D1 band.
+    Positions: the forecast's chainage is the surveys', i.e. the line's.
+
+    Raises
+    ------
+    InputError
+        No line or track identity, a forecast without the per-segment limit dates (written by an
+        older twin: re-run ``track-twin forecast``), a ``by_date`` not after the last survey, or
+        a malformed value.
+    """
+    if section.line_id is None or section.track_id is None:
+        raise InputError("the config's `section` must name line_id and track_id to export")
+    try:
+        sec, lim = fc["section"], fc["limits"]
+        last, nk, cpd = sec["last_survey"], _num(sec["cycles_at_last_survey"], "cycles_at_last_survey"), \
+            _num(sec["cycles_per_day"], "cycles_per_day")
+        origin, length = _num(sec["origin_chainage_m"], "origin"), _num(sec["length_m"], "length")
+        segs = fc["segments"]
+        fc_by = fc.get("by_date")
+    except (KeyError, TypeError):
+        raise InputError("not a forecast.json of track-twin forecast (no section, limits or segments)") from None
+    if not segs or any("reach" not in s or "il_reach_cycles" not in s or "d1_max_now_m" not in s for s in segs):
+        raise InputError("the forecast has no per-segment limit dates (written by an older twin): "
+                         "re-run track-twin forecast")
+    last_d = dt.date.fromisoformat(last)
+    by = by_date or fc_by
+    if by is not None and dt.date.fromisoformat(by) <= last_d:
+        raise InputError(f"--by {by} is not after the forecast's last survey ({last})")
+    t_by = None if by is None else nk + (dt.date.fromisoformat(by) - last_d).days * cpd
+    limits = Limits(speed_kmh=float(lim.get("line_speed_kmh") or 0.0), al_m=_num(lim["al_m"], "AL"),
+                    il_m=_num(lim["il_m"], "IL"), ial_m=_num(lim["ial_m"], "IAL"),
+                    sd_alert_m=_num(lim["sd_alert_m"], "SD alert limit"), row=str(lim.get("limit_row")),
+                    above_table=False, position=0.0, source="forecast.json")
+    prov = dict(provenance or {})
+    out = ExportData(section, section_from_m=origin, section_to_m=origin + length)
+    for s in segs:
+        a, b = _num(s["start_chainage_m"], "segment start"), _num(s["end_chainage_m"], "segment end")
+        sd_now = _num(s["sd_m"]["median"][0], "SD")
+        d1_now = _num(s["d1_max_now_m"]["median"], "D1 max")
+        cls = severity_of(d1_now, limits)
+        if cls == "ok" and sd_now >= limits.sd_alert_m * (1 - 1e-9):
+            cls = "alert"
+        row = {"line_id": section.line_id, "track_id": section.track_id, "km_from": a / 1e3, "km_to": b / 1e3,
+               "covered_km_from": max(a, origin) / 1e3, "covered_km_to": min(b, origin + length) / 1e3,
+               "source": "forecast", "date": last, "load_cycles": nk, "sd_d1_mm": sd_now * 1e3, "sd_d2_mm": None,
+               "d1_max_mm": d1_now * 1e3, "d1_max_km": _num(s["d1_max_now_chainage_m"], "D1 max chainage") / 1e3}
+        for lim_name in ("al", "il"):
+            r = s["reach"][lim_name]
+            for key, p in _Q:
+                row[f"cycles_to_{lim_name}_{p}"] = r["cycles"][key]
+                row[f"date_to_{lim_name}_{p}"] = r["date"][key]
+        p_il = None
+        if by is not None:
+            draws = s["il_reach_cycles"]
+            p_il = sum(1 for c in draws if c is not None and c <= t_by) / len(draws)
+        row.update({"quality_class": cls, "p_il_by": p_il, "by_date": by,
+                    "action": recommend(cls, row["date_to_il_p5"], by),
+                    "twin_version": prov.get("twin_version"), "config_hash": prov.get("config_hash"),
+                    "source_id": prov.get("source_id")})
+        out.rows.append(row)
+    reach = fc["reach"]
+    out.forecast = {"last_survey": last, "cycles_at_last_survey": nk, "cycles_per_day": cpd, "by_date": by,
+                    "n_draws": fc.get("n_draws"), "converged": fc.get("converged")}
+    for lim_name in ("al", "il", "ial"):
+        r = reach[f"d1_max_{lim_name}"]
+        for key, p in _Q:
+            out.forecast[f"cycles_to_{lim_name}_{p}"] = r["cycles"][key]
+            out.forecast[f"date_to_{lim_name}_{p}"] = r["date"][key]
     return out

@@ -189,6 +189,11 @@ def forecast(
     reach = {"d1_max_al": [], "d1_max_il": [], "d1_max_ial": []}
     sd_reach = [[] for _ in range(n_seg)]
     p_il = np.zeros(n_seg)
+    # per segment: the cycles (after the last survey) at which its max |D1| reaches AL and IL, and
+    # its max |D1| now, per draw (what the asset export puts on each segment's row)
+    seg_reach = {"al": [[] for _ in range(n_seg)], "il": [[] for _ in range(n_seg)]}
+    seg_d1_now = np.empty((draws.shape[0], n_seg))
+    a_sum = np.zeros(data.x_m.size)
     for i, th in enumerate(draws):
         mu = model.mu_hat(th)
         u = model.displacement(th)
@@ -201,18 +206,32 @@ def forecast(
             va, cab, vb = float(aj @ aj) / aj.size, float(aj @ bj) / aj.size, float(bj @ bj) / aj.size
             sd[i, j] = np.sqrt(np.maximum(va + 2 * t * cab + t * t * vb, 0.0))
             sd_reach[j].append(_sd_reach(va, cab, vb, q["sd_alert_m"] ** 2))
-            p_il[j] += _first_reach(a[m], b[m], q["il_m"]) <= t_by
+            t_il = _first_reach(a[m], b[m], q["il_m"])
+            p_il[j] += t_il <= t_by
+            seg_reach["il"][j].append(t_il)
+            seg_reach["al"][j].append(_first_reach(a[m], b[m], q["al_m"]))
+            seg_d1_now[i, j] = float(np.max(np.abs(a[m])))
+        a_sum += a
         d1max[i] = np.max(np.abs(a[:, None] + b[:, None] * t[None, :]), axis=0)
         for key, lim in (("d1_max_al", q["al_m"]), ("d1_max_il", q["il_m"]), ("d1_max_ial", q["ial_m"])):
             reach[key].append(_first_reach(a, b, lim))
     n = draws.shape[0]
     dates = [_date(data.dates[-1], d) for d in days]
     seg_out = []
+    chain = data.origin_m + data.x_m
+    a_mean = np.abs(a_sum / n)
+    nk = float(data.cycles[-1])
     for j, s in enumerate(segs):
+        m = masks[j]
+        il_t = np.sort(np.asarray(seg_reach["il"][j]))
         seg_out.append({"start_chainage_m": s.start_m, "end_chainage_m": s.end_m, "complete": s.complete,
                         "sd_m": quantiles(sd[:, j, :]),
                         "sd_alert": _q_dates(np.asarray(sd_reach[j]), data),
-                        "p_reach_il_by_date": float(p_il[j] / n)})
+                        "p_reach_il_by_date": float(p_il[j] / n),
+                        "reach": {k: _q_dates(np.asarray(v[j]), data) for k, v in seg_reach.items()},
+                        "il_reach_cycles": [nk + float(v) if math.isfinite(v) else None for v in il_t],
+                        "d1_max_now_m": quantiles(seg_d1_now[:, j]),
+                        "d1_max_now_chainage_m": float(chain[m][int(np.argmax(a_mean[m]))])})
     return {
         "section": {"origin_chainage_m": data.origin_m, "length_m": float(data.x_m[-1] - data.x_m[0]),
                     "surveys": list(data.dates), "last_survey": data.dates[-1],

@@ -15,7 +15,7 @@ import datetime as dt
 from pathlib import Path
 
 from ... import __version__
-from ...assets.conditions import config_hash, from_prediction, load_result, maintenance_extents
+from ...assets.conditions import config_hash, from_forecast, from_prediction, maintenance_extents, read_result
 from ...assets.geodesy import Alignment
 from ...assets.ifc import ifc_text, require_ifcopenshell
 from ...assets.writers import exceptions_csv, geojson, geojson_text, maintenance_csv, segments_csv, write_files
@@ -34,14 +34,16 @@ def _iso_date(text: str) -> str:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("results", nargs="+", metavar="RESULT", help="prediction.json of predict or run")
+    parser.add_argument("results", nargs="+", metavar="RESULT",
+                        help="prediction.json of predict or run, forecast.json of forecast (or their directory)")
     parser.add_argument("--to", choices=("csv", "geojson", "ifc", "all"), default="all",
                         help="csv: the three tables; geojson: segments.geojson; ifc: section.ifc (IFC 4.3, needs "
                              "ifcopenshell); all: every one that can be written (GeoJSON when the config has an "
                              "alignment, IFC when ifcopenshell is installed)")
     parser.add_argument("--out", required=True, metavar="DIR", help="output directory (created)")
-    parser.add_argument("--by", type=_iso_date, metavar="DATE",
-                        help="date of the probability of reaching IL (needs a forecast; empty otherwise)")
+    parser.add_argument("--by", "--by-date", dest="by", type=_iso_date, metavar="DATE",
+                        help="date of the probability of reaching IL (p_il_by: needs a forecast, empty otherwise; "
+                             "default the forecast's own --by)")
     parser.add_argument("--speed-kmh", type=speed_kmh(), metavar="V",
                         help="line speed selecting the limits (default: the prediction's fastest traffic)")
     parser.add_argument("--source-id", metavar="ID",
@@ -74,11 +76,18 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("segments.geojson needs `section.alignment` (WGS84 lon/lat) in the config")
     data = None
     for path in args.results:
-        result = load_result(path)
-        prov = {"twin_version": __version__,
-                "config_hash": config_hash(result.get("config"), result.get("law"), sec.to_dict(), quality.to_dict()),
-                "source_id": args.source_id or Path(path).resolve().parent.name}
-        part = from_prediction(result, sec, quality, speed_kmh=args.speed_kmh, provenance=prov, by_date=args.by)
+        kind, result = read_result(path)
+        where = Path(path).resolve()
+        prov = {"twin_version": __version__, "source_id": args.source_id or (where if where.is_dir() else where.parent).name}
+        if kind == "prediction":
+            prov["config_hash"] = config_hash(result.get("config"), result.get("law"), sec.to_dict(), quality.to_dict())
+            part = from_prediction(result, sec, quality, speed_kmh=args.speed_kmh, provenance=prov, by_date=args.by)
+        elif kind == "forecast":
+            prov["config_hash"] = config_hash(result.get("section"), result.get("limits"), sec.to_dict())
+            part = from_forecast(result, sec, provenance=prov, by_date=args.by)
+        else:
+            raise InputError(f"{path}: a replay report has no rail level per segment to judge; export the prediction "
+                             f"(prediction.json of predict or run) instead")
         if data is None:
             data = part
         else:
@@ -94,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
     if want_geo and alignment is not None:
         files["segments.geojson"] = geojson_text(geojson(data.rows, data.exceptions, alignment))
     if want_ifc:
-        files["section.ifc"] = ifc_text(data, alignment, prov)
+        files["section.ifc"] = ifc_text(data, alignment, prov, data.forecast)
     written = write_files(out, files)
     print(f"exported {len(data.rows)} segment row(s), {len(data.exceptions)} exception(s) of line {sec.line_id} "
           f"track {sec.track_id}, km {data.section_from_m / 1e3:.3f}-{data.section_to_m / 1e3:.3f}:")
@@ -104,5 +113,6 @@ def run(args: argparse.Namespace) -> int:
         print("  (no segments.geojson: the config's section has no alignment)")
     if ifc_missing:
         print(f"  (no {ifc_missing})")
-    print("  forecast columns empty: a prediction has no forecast bands")
+    if not any(r["source"] == "forecast" for r in data.rows):
+        print("  forecast columns empty: no forecast among the results (a prediction has no forecast bands)")
     return 0
