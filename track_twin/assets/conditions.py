@@ -33,8 +33,8 @@ from ..core.profile import Profile
 from .section import SectionConfig, chainage_m
 
 __all__ = ["ExportData", "LIMIT_NAMES", "SEGMENT_COLUMNS", "EXCEPTION_COLUMNS", "MAINTENANCE_COLUMNS",
-           "config_hash", "from_forecast", "from_prediction", "load_result", "maintenance_extents", "read_result",
-           "recommend"]
+           "LevelRecord", "MAX_GAP_M", "config_hash", "from_forecast", "from_levels", "from_prediction", "load_result",
+           "maintenance_extents", "read_result", "recommend"]
 
 #: The EN 13848-5 limit a class means.
 LIMIT_NAMES = {"alert": "AL", "intervention": "IL", "immediate_action": "IAL"}
@@ -222,43 +222,115 @@ def from_prediction(
     rate, start = cfg.get("traffic_rate"), cfg.get("start_date")
     prov = dict(provenance or {})
     out = ExportData(section, section_from_m=float(ch[0]), section_to_m=float(ch[-1]))
-    seg_len = q.segment_length
     for i, rec in enumerate(result["records"]):
         level = np.asarray(rec["level_m"], dtype=float)
         if level.shape != x.shape:
             raise InputError(f"record {i}: {level.size} levels on a grid of {x.size} points")
-        rep = evaluate(Profile(ch, level[order]), q, speed, segment_origin_m=0.0)
         cycles = float(rec.get("load_cycles", 0.0))
-        date = _date_of(cycles, rate, start)
-        idx = np.floor(rep.x_m / seg_len + 1e-9).astype(int)
-        for s, s2 in zip(rep.segments, rep.segments_d2):
-            k = int(round(s.start_m / seg_len))
-            sel = idx == k
-            xs, d1 = rep.x_m[sel], np.abs(rep.d1_m[sel])
-            j = int(np.argmax(d1))
-            cls = severity_of(float(d1[j]), limits)
-            if cls == "ok" and s.sd_m >= limits.sd_alert_m * (1 - 1e-9):
-                cls = "alert"
-            row = {
-                "line_id": section.line_id, "track_id": section.track_id,
-                "km_from": s.start_m / 1e3, "km_to": s.end_m / 1e3,
-                "covered_km_from": float(max(s.start_m, ch[0])) / 1e3, "covered_km_to": float(min(s.end_m, ch[-1])) / 1e3,
-                "source": "predicted", "date": date, "load_cycles": cycles,
-                "sd_d1_mm": s.sd_m * 1e3, "sd_d2_mm": s2.sd_m * 1e3, "d1_max_mm": float(d1[j]) * 1e3,
-                "d1_max_km": float(xs[j]) / 1e3,
-                "quality_class": cls, **{c: None for c in _FORECAST}, "p_il_by": None, "by_date": by_date,
-                "action": recommend(cls, None, by_date),
-                "twin_version": prov.get("twin_version"), "config_hash": prov.get("config_hash"),
-                "source_id": prov.get("source_id"),
-            }
-            out.rows.append(row)
-        for d in rep.defects:
-            out.exceptions.append({
-                "line_id": section.line_id, "track_id": section.track_id, "parameter": "D1",
-                "km_start": d.start_m / 1e3, "km_end": d.end_m / 1e3, "peak_mm": d.peak_m * 1e3, "peak_km": d.peak_x_m / 1e3,
-                "length_m": d.length_m, "limit_class": LIMIT_NAMES[d.severity], "source": "predicted",
-                "date": date, "load_cycles": cycles, "source_id": prov.get("source_id"),
-            })
+        _judge(out, ch, level[order], q, speed, limits, source="predicted", date=_date_of(cycles, rate, start),
+               cycles=cycles, provenance=prov, by_date=by_date)
+    return out
+
+
+def _judge(out: ExportData, ch: np.ndarray, level: np.ndarray, q: QualityConfig, speed: float, limits: Limits, *,
+           source: str, date: str | None, cycles: float, provenance: Mapping[str, str], by_date: str | None) -> None:
+    """Judge one level (m, on ascending chainage ``ch``, m) and append its segment rows and defects."""
+    section, prov = out.section, provenance
+    rep = evaluate(Profile(ch, level), q, speed, segment_origin_m=0.0)
+    seg_len = q.segment_length
+    idx = np.floor(rep.x_m / seg_len + 1e-9).astype(int)
+    for s, s2 in zip(rep.segments, rep.segments_d2):
+        k = int(round(s.start_m / seg_len))
+        sel = idx == k
+        xs, d1 = rep.x_m[sel], np.abs(rep.d1_m[sel])
+        j = int(np.argmax(d1))
+        cls = severity_of(float(d1[j]), limits)
+        if cls == "ok" and s.sd_m >= limits.sd_alert_m * (1 - 1e-9):
+            cls = "alert"
+        out.rows.append({
+            "line_id": section.line_id, "track_id": section.track_id,
+            "km_from": s.start_m / 1e3, "km_to": s.end_m / 1e3,
+            "covered_km_from": float(max(s.start_m, ch[0])) / 1e3, "covered_km_to": float(min(s.end_m, ch[-1])) / 1e3,
+            "source": source, "date": date, "load_cycles": cycles,
+            "sd_d1_mm": s.sd_m * 1e3, "sd_d2_mm": s2.sd_m * 1e3, "d1_max_mm": float(d1[j]) * 1e3,
+            "d1_max_km": float(xs[j]) / 1e3,
+            "quality_class": cls, **{c: None for c in _FORECAST}, "p_il_by": None, "by_date": by_date,
+            "action": recommend(cls, None, by_date),
+            "twin_version": prov.get("twin_version"), "config_hash": prov.get("config_hash"),
+            "source_id": prov.get("source_id"),
+        })
+    for d in rep.defects:
+        out.exceptions.append({
+            "line_id": section.line_id, "track_id": section.track_id, "parameter": "D1",
+            "km_start": d.start_m / 1e3, "km_end": d.end_m / 1e3, "peak_mm": d.peak_m * 1e3, "peak_km": d.peak_x_m / 1e3,
+            "length_m": d.length_m, "limit_class": LIMIT_NAMES[d.severity], "source": source,
+            "date": date, "load_cycles": cycles, "source_id": prov.get("source_id"),
+        })
+
+
+@dataclass(frozen=True)
+class LevelRecord:
+    """One rail level on the line's chainage to judge (a survey, or a prediction at a survey date).
+
+    ``chainage_m`` ascending and evenly spaced, m; ``level_m`` m, positive up, NaN where missing;
+    ``source`` ``measured`` or ``predicted``; ``date`` ISO; ``cycles`` load cycles at that date;
+    ``source_id`` the bag and survey it comes from."""
+
+    source: str
+    date: str | None
+    cycles: float
+    chainage_m: np.ndarray
+    level_m: np.ndarray
+    source_id: str
+
+
+#: Longest run of missing samples interpolated in a level before judging it, m (the replay's
+#: comparison interpolates the same; a longer gap would invent geometry).
+MAX_GAP_M = 4.0
+
+
+def from_levels(
+    records: list[LevelRecord], section: SectionConfig, quality: QualityConfig | None = None, *,
+    speed_kmh: float, provenance: Mapping[str, str] | None = None, by_date: str | None = None,
+) -> ExportData:
+    """Segment rows and isolated defects of levels already on the line's chainage (a replay's
+    measured surveys and its predictions at the survey dates), judged as :func:`from_prediction`
+    judges a prediction's; each row's ``source_id`` is its record's.
+
+    Raises
+    ------
+    InputError
+        No line or track identity, no record, a level off its chainage, or a gap of missing
+        samples longer than :data:`MAX_GAP_M`.
+    """
+    if section.line_id is None or section.track_id is None:
+        raise InputError("the config's `section` must name line_id and track_id to export")
+    if not records:
+        raise InputError("no level to judge")
+    q = quality or QualityConfig()
+    limits = limits_for(float(speed_kmh), q)
+    out = ExportData(section)
+    for rec in records:
+        ch = np.asarray(rec.chainage_m, dtype=float)
+        z = np.asarray(rec.level_m, dtype=float)
+        if ch.shape != z.shape or ch.size < 2 or np.any(np.diff(ch) <= 0):
+            raise InputError(f"{rec.source_id}: its level is not on an ascending chainage")
+        bad = ~np.isfinite(z)
+        if bad.all():
+            raise InputError(f"{rec.source_id}: no level measured")
+        if bad.any():
+            # runs of missing samples: interpolate the short ones, refuse a long one
+            edges = np.flatnonzero(np.diff(np.concatenate([[0], bad.astype(int), [0]])))
+            for a, b in zip(edges[::2], edges[1::2]):
+                span = ch[min(b, ch.size - 1)] - ch[max(a - 1, 0)]
+                if span > MAX_GAP_M:
+                    raise InputError(f"{rec.source_id}: {span:.2f} m of missing level from chainage {ch[a]:.3f} m "
+                                     f"(more than {MAX_GAP_M:g} m)")
+            z = np.interp(ch, ch[~bad], z[~bad])
+        out.section_from_m = min(out.section_from_m, float(ch[0]))
+        out.section_to_m = max(out.section_to_m, float(ch[-1]))
+        _judge(out, ch, z, q, float(speed_kmh), limits, source=rec.source, date=rec.date, cycles=float(rec.cycles),
+               provenance={**dict(provenance or {}), "source_id": rec.source_id}, by_date=by_date)
     return out
 
 

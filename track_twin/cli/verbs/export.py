@@ -14,8 +14,12 @@ import argparse
 import datetime as dt
 from pathlib import Path
 
+import numpy as np
+
 from ... import __version__
-from ...assets.conditions import config_hash, from_forecast, from_prediction, maintenance_extents, read_result
+
+from ...assets.conditions import (MAX_GAP_M, LevelRecord, config_hash, from_forecast, from_levels, from_prediction,
+                                  maintenance_extents, read_result)
 from ...assets.geodesy import Alignment
 from ...assets.ifc import ifc_text, require_ifcopenshell
 from ...assets.writers import exceptions_csv, geojson, geojson_text, maintenance_csv, segments_csv, write_files
@@ -35,7 +39,7 @@ def _iso_date(text: str) -> str:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("results", nargs="+", metavar="RESULT",
-                        help="prediction.json of predict or run, forecast.json of forecast (or their directory)")
+                        help="prediction.json of predict or run, forecast.json of forecast, replay.json of replay (or their directory)")
     parser.add_argument("--to", choices=("csv", "geojson", "ifc", "all"), default="all",
                         help="csv: the three tables; geojson: segments.geojson; ifc: section.ifc (IFC 4.3, needs "
                              "ifcopenshell); all: every one that can be written (GeoJSON when the config has an "
@@ -49,6 +53,69 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--source-id", metavar="ID",
                         help="bag or survey id in the provenance (default: the result's directory name)")
     add_config(parser)
+
+
+def replay_records(path: Path, report: dict, sec, source_id: str | None = None):
+    """The levels of a replay (``replay.json`` of ``track-twin replay`` and its ``bag/``): each
+    measured survey (``/field/survey``, mean rail) registered as the replay registered it
+    (``surveys[i].offset_m``) and the replay's predicted level at its date (``/replay/survey``),
+    both on the grid of the replay's comparison; the load cycles at each date from the blocks.
+
+    Returns the :class:`LevelRecord` list, the line speed (the fastest block's mean measured
+    speed, km/h) and what identifies the replay for the provenance hash.
+    """
+    from ...bag.measured import read_measured_bag
+    from ...bag.reader import BagReader
+
+    report_file = path / "replay.json" if path.is_dir() else path
+    bag = report_file.parent / "bag"
+    if not bag.is_dir():
+        raise InputError(f"{report_file}: no bag/ beside the replay report (the levels are in it)")
+    if not report.get("complete", False):
+        raise InputError(f"{report_file}: the replay did not complete (\"complete\": false): replay it again")
+    measured_name = Path(str(report.get("measured_bag") or bag)).name
+    prefix = source_id or measured_name
+    surveys = read_measured_bag(bag, require=("/field/survey",)).surveys
+    compared = {c["date"]: c for c in report.get("surveys") or []}
+    blocks = report.get("blocks") or []
+    if not blocks:
+        raise InputError(f"{report_file}: the replay has no blocks of traffic")
+
+    def cycles_at(date: str) -> float:
+        # blocks start at the first train after a survey: the cycles before the first block on or after it
+        after = [b["cycles_before"] for b in blocks if b["start"][:10] >= date]
+        return float(min(after)) if after else float(report.get("cycles", blocks[-1]["cycles_before"] + blocks[-1]["cycles"]))
+
+    with BagReader(bag) as r:
+        if "/replay/survey" not in r.topics:
+            raise InputError(f"{bag}: no /replay/survey (the replay's predicted levels)")
+        predicted = {msg.date: (np.asarray(msg.chainage_m, dtype=float), np.asarray(msg.left_level_m, dtype=float))
+                     for _, msg in r.decoded("/replay/survey")}
+    records = []
+    for k, s in enumerate(surveys, start=1):
+        date = s.date.isoformat() if s.date else None
+        if s.line_id and s.line_id != sec.line_id or s.track_id and s.track_id != sec.track_id:
+            raise InputError(f"survey {k} is of line {s.line_id} track {s.track_id}; the config's section names line "
+                             f"{sec.line_id} track {sec.track_id}")
+        c = compared.get(date)
+        if c is None or date not in predicted:
+            raise InputError(f"{report_file}: survey {k} ({date}) has no comparison or prediction in the replay")
+        # the replay's comparison grid: the registered survey (mean rail, gaps up to 4 m filled)
+        # at its own step from the start of the window both cover, the prediction interpolated
+        # on it; so the rows give back the replay's SD and D1 max
+        w0, w1 = (float(v) for v in c["window_m"])
+        shifted = s.shifted(float(c.get("offset_m") or 0.0))
+        prof, _ = shifted.to_profile("mean", origin_m=w0, max_gap_m=MAX_GAP_M)
+        x = np.arange(0.0, w1 - w0 + 1e-9, shifted.step_m)
+        pc, pl = predicted[date]
+        cycles = cycles_at(date)
+        records.append(LevelRecord("measured", date, cycles, w0 + x, np.interp(x, prof.x_m, prof.level_m),
+                                   f"{prefix}:survey {k}"))
+        records.append(LevelRecord("predicted", date, cycles, w0 + x, np.interp(w0 + x, pc, pl),
+                                   f"{prefix}:replay at survey {k}"))
+    speed = max(float(b["speed_kmh"]) for b in blocks)
+    return records, speed, {"model": report.get("model"), "assimilate": report.get("assimilate"),
+                            "measured_bag": measured_name, "origin_m": report.get("origin_m")}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -86,8 +153,10 @@ def run(args: argparse.Namespace) -> int:
             prov["config_hash"] = config_hash(result.get("section"), result.get("limits"), sec.to_dict())
             part = from_forecast(result, sec, provenance=prov, by_date=args.by)
         else:
-            raise InputError(f"{path}: a replay report has no rail level per segment to judge; export the prediction "
-                             f"(prediction.json of predict or run) instead")
+            records, speed, replay_hash = replay_records(where, result, sec, args.source_id)
+            prov["config_hash"] = config_hash(replay_hash, sec.to_dict(), quality.to_dict())
+            part = from_levels(records, sec, quality, speed_kmh=args.speed_kmh or speed, provenance=prov,
+                               by_date=args.by)
         if data is None:
             data = part
         else:
