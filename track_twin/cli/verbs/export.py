@@ -39,7 +39,8 @@ def _iso_date(text: str) -> str:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("results", nargs="+", metavar="RESULT",
-                        help="prediction.json of predict or run, forecast.json of forecast, replay.json of replay (or their directory)")
+                        help="prediction.json of predict or run, forecast.json of forecast, replay.json of replay "
+                             "(or their directory)")
     parser.add_argument("--to", choices=("csv", "geojson", "ifc", "all"), default="all",
                         help="csv: the three tables; geojson: segments.geojson; ifc: section.ifc (IFC 4.3, needs "
                              "ifcopenshell); all: every one that can be written (GeoJSON when the config has an "
@@ -118,70 +119,101 @@ def replay_records(path: Path, report: dict, sec, source_id: str | None = None):
                             "measured_bag": measured_name, "origin_m": report.get("origin_m")}
 
 
+class Exporter:
+    """An export checked against its config before any work (``track-twin export``, and ``track-twin
+    run --export`` before the graph starts): the config's ``section`` and ``quality``, the
+    alignment, and whether section.ifc can be written.
+
+    Parameters
+    ----------
+    config : the scenario config (a mapping with ``section``)
+    to : ``csv``, ``geojson``, ``ifc`` or ``all``
+
+    Raises
+    ------
+    InputError
+        No ``section``, ``geojson`` without an alignment, ``ifc`` without ifcopenshell.
+    """
+
+    def __init__(self, config, to: str = "all"):
+        if "section" not in config:
+            raise InputError("the config has no `section` (line_id, track_id, km_at_x0, direction): "
+                             "give it with --config")
+        self.to = to
+        self.sec = section(config, "section")
+        self.quality = section(config, "quality")
+        self.want_geo = to in ("geojson", "all")
+        self.want_ifc = to in ("ifc", "all")
+        self.ifc_missing = None
+        if self.want_ifc:
+            try:
+                require_ifcopenshell()
+            except InputError as exc:
+                if to == "ifc":
+                    raise
+                self.ifc_missing, self.want_ifc = str(exc), False
+        self.written: list[Path] = []
+        self.alignment = None
+        if self.sec.alignment:
+            self.alignment = Alignment(self.sec.alignment, self.sec.alignment_start_km * 1e3)
+        elif to == "geojson":
+            raise InputError("segments.geojson needs `section.alignment` (WGS84 lon/lat) in the config")
+
+    def write(self, results, out: Path, *, by: str | None = None, speed_kmh: float | None = None,
+              source_id: str | None = None) -> list[str]:
+        """Export ``results`` (paths) into ``out``, all files or none; the lines to print."""
+        sec, quality, alignment = self.sec, self.quality, self.alignment
+        data = None
+        for path in results:
+            kind, result = read_result(path)
+            where = Path(path).resolve()
+            prov = {"twin_version": __version__,
+                    "source_id": source_id or (where if where.is_dir() else where.parent).name}
+            if kind == "prediction":
+                prov["config_hash"] = config_hash(result.get("config"), result.get("law"), sec.to_dict(),
+                                                  quality.to_dict())
+                part = from_prediction(result, sec, quality, speed_kmh=speed_kmh, provenance=prov, by_date=by)
+            elif kind == "forecast":
+                prov["config_hash"] = config_hash(result.get("section"), result.get("limits"), sec.to_dict())
+                part = from_forecast(result, sec, provenance=prov, by_date=by)
+            else:
+                records, speed, replay_hash = replay_records(where, result, sec, source_id)
+                prov["config_hash"] = config_hash(replay_hash, sec.to_dict(), quality.to_dict())
+                part = from_levels(records, sec, quality, speed_kmh=speed_kmh or speed, provenance=prov, by_date=by)
+            if data is None:
+                data = part
+            else:
+                data.extend(part)
+        if alignment is not None and not alignment.covers(data.section_from_m, data.section_to_m):
+            raise InputError(f"the alignment covers km {alignment.start_m / 1e3:.3f}-{alignment.end_m / 1e3:.3f}, "
+                             f"shorter than the section km {data.section_from_m / 1e3:.3f}-"
+                             f"{data.section_to_m / 1e3:.3f}")
+        files = {}
+        if self.to in ("csv", "all"):
+            files["segments.csv"] = segments_csv(data.rows)
+            files["exceptions.csv"] = exceptions_csv(data.exceptions)
+            files["maintenance.csv"] = maintenance_csv(maintenance_extents(data))
+        if self.want_geo and alignment is not None:
+            files["segments.geojson"] = geojson_text(geojson(data.rows, data.exceptions, alignment))
+        if self.want_ifc:
+            files["section.ifc"] = ifc_text(data, alignment, prov, data.forecast)
+        written = self.written = write_files(out, files)
+        lines = [f"exported {len(data.rows)} segment row(s), {len(data.exceptions)} exception(s) of line "
+                 f"{sec.line_id} track {sec.track_id}, km {data.section_from_m / 1e3:.3f}-"
+                 f"{data.section_to_m / 1e3:.3f}:"]
+        lines += [f"  {p}" for p in written]
+        if self.want_geo and alignment is None:
+            lines.append("  (no segments.geojson: the config's section has no alignment)")
+        if self.ifc_missing:
+            lines.append(f"  (no {self.ifc_missing})")
+        if not any(r["source"] == "forecast" for r in data.rows):
+            lines.append("  forecast columns empty: no forecast among the results (a prediction has no forecast bands)")
+        return lines
+
+
 def run(args: argparse.Namespace) -> int:
     out = check_output_dir(args.out, flag="--out")
-    config = config_of(args)
-    if "section" not in config:
-        raise InputError("the config has no `section` (line_id, track_id, km_at_x0, direction): "
-                         "give it with --config")
-    sec = section(config, "section")
-    quality = section(config, "quality")
-    want_geo = args.to in ("geojson", "all")
-    want_ifc = args.to in ("ifc", "all")
-    ifc_missing = None
-    if want_ifc:
-        try:
-            require_ifcopenshell()
-        except InputError as exc:
-            if args.to == "ifc":
-                raise
-            ifc_missing, want_ifc = str(exc), False
-    alignment = None
-    if sec.alignment:
-        alignment = Alignment(sec.alignment, sec.alignment_start_km * 1e3)
-    elif args.to == "geojson":
-        raise InputError("segments.geojson needs `section.alignment` (WGS84 lon/lat) in the config")
-    data = None
-    for path in args.results:
-        kind, result = read_result(path)
-        where = Path(path).resolve()
-        prov = {"twin_version": __version__, "source_id": args.source_id or (where if where.is_dir() else where.parent).name}
-        if kind == "prediction":
-            prov["config_hash"] = config_hash(result.get("config"), result.get("law"), sec.to_dict(), quality.to_dict())
-            part = from_prediction(result, sec, quality, speed_kmh=args.speed_kmh, provenance=prov, by_date=args.by)
-        elif kind == "forecast":
-            prov["config_hash"] = config_hash(result.get("section"), result.get("limits"), sec.to_dict())
-            part = from_forecast(result, sec, provenance=prov, by_date=args.by)
-        else:
-            records, speed, replay_hash = replay_records(where, result, sec, args.source_id)
-            prov["config_hash"] = config_hash(replay_hash, sec.to_dict(), quality.to_dict())
-            part = from_levels(records, sec, quality, speed_kmh=args.speed_kmh or speed, provenance=prov,
-                               by_date=args.by)
-        if data is None:
-            data = part
-        else:
-            data.extend(part)
-    if alignment is not None and not alignment.covers(data.section_from_m, data.section_to_m):
-        raise InputError(f"the alignment covers km {alignment.start_m / 1e3:.3f}-{alignment.end_m / 1e3:.3f}, "
-                         f"shorter than the section km {data.section_from_m / 1e3:.3f}-{data.section_to_m / 1e3:.3f}")
-    files = {}
-    if args.to in ("csv", "all"):
-        files["segments.csv"] = segments_csv(data.rows)
-        files["exceptions.csv"] = exceptions_csv(data.exceptions)
-        files["maintenance.csv"] = maintenance_csv(maintenance_extents(data))
-    if want_geo and alignment is not None:
-        files["segments.geojson"] = geojson_text(geojson(data.rows, data.exceptions, alignment))
-    if want_ifc:
-        files["section.ifc"] = ifc_text(data, alignment, prov, data.forecast)
-    written = write_files(out, files)
-    print(f"exported {len(data.rows)} segment row(s), {len(data.exceptions)} exception(s) of line {sec.line_id} "
-          f"track {sec.track_id}, km {data.section_from_m / 1e3:.3f}-{data.section_to_m / 1e3:.3f}:")
-    for p in written:
-        print(f"  {p}")
-    if want_geo and alignment is None:
-        print("  (no segments.geojson: the config's section has no alignment)")
-    if ifc_missing:
-        print(f"  (no {ifc_missing})")
-    if not any(r["source"] == "forecast" for r in data.rows):
-        print("  forecast columns empty: no forecast among the results (a prediction has no forecast bands)")
+    exporter = Exporter(config_of(args), args.to)
+    for line in exporter.write(args.results, out, by=args.by, speed_kmh=args.speed_kmh, source_id=args.source_id):
+        print(line)
     return 0

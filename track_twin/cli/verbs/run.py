@@ -14,7 +14,7 @@ from typing import Any
 
 from ...core.errors import ConfigError
 from ...live.launch import LIVE_WAITS, add_live_arguments, live_children, live_urls
-from ..api import add_config, add_json, config_of, emit, number
+from ..api import add_config, add_json, check_output_dir, config_of, emit, number
 
 HELP = "run the scenario through the ROS 2 graph (4 nodes + recorder), bag + report"
 DESCRIPTION = (
@@ -52,6 +52,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--heartbeat-timeout", type=float, default=5.0, metavar="S",
                         help="stop the run and name the node when a node's heartbeat on diagnostics has "
                         "been silent for S seconds (default 5; nodes beat every diagnostics_period_s = 1 s)")
+    parser.add_argument("--export", metavar="DIR",
+                        help="at the end, export the run's prediction for asset management into DIR (what "
+                        "`track-twin export REPORT/prediction.json --out DIR` writes; needs `section` in the config)")
+    parser.add_argument("--export-to", choices=("csv", "geojson", "ifc", "all"), default="all",
+                        help="what --export writes (as export's --to; default all)")
     add_live_arguments(parser)
     add_json(parser)
 
@@ -120,6 +125,13 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"bag directory {bag} exists already; choose another --bag")
     out = Path(args.out) if args.out else bag.with_name(bag.name + "_report")
     params = check_params_file(args.params_file) if args.params_file else None
+    exporter = None
+    if args.export:
+        from .export import Exporter
+
+        # checked before the graph starts: the section, the alignment, the directory, ifcopenshell
+        check_output_dir(args.export, flag="--export")
+        exporter = Exporter(cfg, args.export_to)
     live = live_children(args, params)  # {} without --live; checks the extra and the ports first
     bag.parent.mkdir(parents=True, exist_ok=True)
 
@@ -145,7 +157,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         if importer.is_alive():
             importer.join()
-        return _report(args, setup, outcome, bag, out)
+        return _report(args, setup, outcome, bag, out, exporter)
     except _Terminated as t:
         sys.stderr.write(f"track-twin run: stopped by signal {t.signum} while writing the report; "
                          f"the bag {bag} is complete\n")
@@ -181,7 +193,8 @@ def _failed(outcome: Any, bag: Path, out: Path) -> int:
     return outcome.code
 
 
-def _report(args: argparse.Namespace, setup: Any, outcome: Any, bag: Path, out: Path) -> int:
+def _report(args: argparse.Namespace, setup: Any, outcome: Any, bag: Path, out: Path,
+            exporter: Any = None) -> int:
     t0 = time.monotonic()
     from ...scenario.figures import save
     from ...scenario.prediction_figures import contact_force_figure, profile_evolution_figure, settlement_vs_cycles_figure
@@ -191,6 +204,11 @@ def _report(args: argparse.Namespace, setup: Any, outcome: Any, bag: Path, out: 
     rec = read_run(bag, outcome.namespace)
     result = rec.result(setup)
     files = write_outputs(result, out)
+    exported: list[str] = []
+    if exporter is not None:
+        # from the prediction.json just written: the same files as `track-twin export` of it,
+        # the bag's name as the source id
+        exported = exporter.write([files["json"]], Path(args.export), source_id=bag.name)
     save(profile_evolution_figure(result), out / FIGURES[0])
     save(settlement_vs_cycles_figure(result), out / FIGURES[1])
     first, last = min(rec.passages), max(rec.passages)
@@ -209,6 +227,7 @@ def _report(args: argparse.Namespace, setup: Any, outcome: Any, bag: Path, out: 
         "bag": str(bag), "report": str(out), "figures": [str(out / f) for f in FIGURES],
         "run_id": outcome.run_id, "domain_id": outcome.domain_id, "namespace": outcome.namespace,
         "outputs": {k: str(v) for k, v in files.items()},
+        "export": None if exporter is None else [str(p) for p in exporter.written],
         "load_cycles": result.load_cycles, "iterations": result.iterations, "passages": result.passages,
         "stop_reason": result.stop_reason, "max_settlement_m": result.max_settlement_m,
         "mean_settlement_m": result.mean_settlement_m,
@@ -241,6 +260,8 @@ def _report(args: argparse.Namespace, setup: Any, outcome: Any, bag: Path, out: 
         f"  bag:                 {bag}/ ({sum(rec.counts.values())} messages on {len(rec.counts)} topics)",
         f"  figures:             {', '.join(str(out / f) for f in FIGURES)}",
         f"  data:                {', '.join(str(p) for p in files.values())}",
+        *([f"  asset export:        {exported[0]}", *(f"    {line.strip()}" for line in exported[1:])]
+          if exported else []),
         f"  wall time:           {t['command_s']:.2f} s (validation {t['validate_s']:.2f} s, start-up "
         f"{t.get('startup_s', 0):.2f} s, loop {t.get('loop_s', 0):.2f} s, shutdown {t.get('shutdown_s', 0):.2f} s, "
         f"report {t['report_s']:.2f} s)",
