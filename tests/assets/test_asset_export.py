@@ -186,3 +186,17 @@ def test_recommendation_and_merged_work_extents():
         (10.2, 10.6, "intervene", "2026-12-01"), (10.6, 11.0, "plan tamping", "2027-02-01"),
         (11.2, 11.4, "intervene", "2026-12-01")]
     assert ext[0]["reason"].count(";") == 1
+
+
+def test_plot_tool_draws_the_geojson(tmp_path):
+    import subprocess
+    import sys
+
+    assert _export(tmp_path, "--to", "geojson") == 0
+    png = tmp_path / "fig.png"
+    p = subprocess.run([sys.executable, str(ROOT / "tools" / "plot_asset_export.py"),
+                        str(tmp_path / "out" / "segments.geojson"), "--out", str(png)],
+                       capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert p.returncode == 0, p.stderr
+    assert "8 segment rows, 4 defects, 4 lanes" in p.stdout  # four iterations of two segments
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

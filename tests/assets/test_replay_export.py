@@ -14,6 +14,7 @@ from track_twin.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 BAG = ROOT / "bags" / "field_synthetic"
+SECTION = ROOT / "config" / "field_synthetic_section.yaml"  # the README's example
 
 
 def _config(tmp_path: Path, line="LGV-SYNTH") -> str:
@@ -27,7 +28,8 @@ def replayed(tmp_path_factory):
     """One replay of the committed run (a few seconds), exported once."""
     tmp = tmp_path_factory.mktemp("replay")
     assert main(["replay", str(BAG), "--no-figures", "--out", str(tmp / "rr")]) == 0
-    assert main(["export", str(tmp / "rr"), "--config", _config(tmp), "--out", str(tmp / "out")]) == 0
+    assert main(["export", str(tmp / "rr"), "--config", str(SECTION), "--out", str(tmp / "out")]) == 0
+    assert (tmp / "out" / "segments.geojson").is_file()  # its alignment covers the section
     rows = parse_csv((tmp / "out" / "segments.csv").read_text(encoding="utf-8"), load_schema("segment_row"))
     exc = parse_csv((tmp / "out" / "exceptions.csv").read_text(encoding="utf-8"), load_schema("exception_row"))
     return tmp, json.loads((tmp / "rr" / "replay.json").read_text()), rows, exc
