@@ -18,14 +18,16 @@ import numpy as np
 from ..core.errors import ConfigError
 from ..core.params import Config, param
 from ..core.limits import short_repr
+from .projection import utm_to_lonlat, utm_zone
 
 __all__ = ["SectionConfig", "SUPPORTED_CRS", "chainage_m", "format_km"]
 
 #: The coordinate reference systems an alignment may be given in: WGS84 geographic lon/lat
-#: (EPSG:4326, axis order lon, lat as in GeoJSON).  Projected systems are refused: turning
-#: their coordinates into chainage needs the projection's scale factor, and the twin carries
-#: no projection library.
-SUPPORTED_CRS = ("EPSG:4326",)
+#: (EPSG:4326, axis order lon, lat as in GeoJSON) and the WGS84 UTM zones (EPSG:32601-32660
+#: north, EPSG:32701-32760 south; [easting, northing] in m), whose vertices are turned into
+#: lon/lat by the transverse Mercator series (:mod:`track_twin.assets.projection`).  Other
+#: projected systems are refused: their parameters or datum would need a projection library.
+SUPPORTED_CRS = ("EPSG:4326", "EPSG:326zz", "EPSG:327zz")
 _CRS_ALIASES = {"EPSG:4326": "EPSG:4326", "WGS84": "EPSG:4326", "OGC:CRS84": "EPSG:4326", "CRS84": "EPSG:4326"}
 
 
@@ -41,13 +43,15 @@ class SectionConfig(Config):
     direction: str = param("up", unit="-", choices=("up", "down"),
                            doc="chainage up (increases with x) or down (decreases with x)")
     alignment_crs: str = param("EPSG:4326", unit="-",
-                               doc="CRS of the alignment: EPSG:4326 (WGS84 lon/lat) only")
+                               doc="CRS of the alignment: EPSG:4326 (WGS84 lon/lat) or a WGS84 UTM zone "
+                                   "(EPSG:326zz north, EPSG:327zz south; [easting, northing] in m)")
     alignment_start_km: float | None = param(
         None, unit="km", ge=-1e5, le=1e5,
         doc="chainage of the alignment's first vertex, km (required with an alignment)")
     alignment: tuple = field(
         default=(),
-        metadata={"unit": "deg", "doc": "polyline [[lon, lat], ...] in increasing chainage", "composite": True},
+        metadata={"unit": "deg", "doc": "polyline [[lon, lat], ...] (or UTM [[easting, northing], ...] m) in "
+                                        "increasing chainage", "composite": True},
     )
 
     def validate(self) -> None:
@@ -56,30 +60,47 @@ class SectionConfig(Config):
             if v is not None and (not v.strip() or any(c in v for c in "\r\n")):
                 raise ConfigError(f"`section.{name}` must be a non-empty one-line string, got {v!r}")
         crs = _CRS_ALIASES.get(self.alignment_crs.strip().upper())
-        if crs is None:
+        utm = utm_zone(self.alignment_crs)
+        if crs is None and utm is None:
             raise ConfigError(
                 f"`section.alignment_crs` {self.alignment_crs!r} is not supported: give the alignment in WGS84 "
-                f"lon/lat ({', '.join(SUPPORTED_CRS)}); projected CRSs are refused (no projection library)")
+                f"lon/lat (EPSG:4326) or a WGS84 UTM zone (EPSG:326zz, EPSG:327zz); other projected CRSs are "
+                f"refused (no projection library)")
+        crs = crs or self.alignment_crs.strip().upper()
         object.__setattr__(self, "alignment_crs", crs)
         pts = self.alignment
+        what = "[easting, northing] in m" if utm else "[lon, lat] in degrees"
         if isinstance(pts, (str, bytes)) or not isinstance(pts, (list, tuple)):
-            raise ConfigError(f"`section.alignment` must be a list of [lon, lat] pairs, got {short_repr(pts)}")
+            raise ConfigError(f"`section.alignment` must be a list of {what} pairs, got {short_repr(pts)}")
         out = []
         for i, p in enumerate(pts):
             if (not isinstance(p, (list, tuple)) or len(p) != 2
                     or not all(isinstance(c, (int, float)) and not isinstance(c, bool) for c in p)):
-                raise ConfigError(f"`section.alignment[{i}]` must be [lon, lat] in degrees, got {short_repr(p)}")
-            lon, lat = float(p[0]), float(p[1])
-            if not (np.isfinite(lon) and np.isfinite(lat) and -180.0 <= lon <= 180.0 and -90.0 <= lat <= 90.0):
-                raise ConfigError(f"`section.alignment[{i}]` [{lon:g}, {lat:g}] is not a WGS84 lon/lat "
+                raise ConfigError(f"`section.alignment[{i}]` must be {what}, got {short_repr(p)}")
+            u, v = float(p[0]), float(p[1])
+            if utm:
+                # within a zone (+-3 degrees, and the customary overlap) a UTM easting lies within
+                # 400 km of the 500 km false easting; a northing within its hemisphere
+                if not (np.isfinite(u) and np.isfinite(v) and 1e5 < u < 9e5 and 0.0 <= v <= 1e7):
+                    raise ConfigError(f"`section.alignment[{i}]` [{u:g}, {v:g}] is not a UTM coordinate of "
+                                      f"{crs} (easting 100 000..900 000 m, northing 0..10 000 000 m)")
+            elif not (np.isfinite(u) and np.isfinite(v) and -180.0 <= u <= 180.0 and -90.0 <= v <= 90.0):
+                raise ConfigError(f"`section.alignment[{i}]` [{u:g}, {v:g}] is not a WGS84 lon/lat "
                                   f"(lon -180..180, lat -90..90 degrees)")
-            out.append((lon, lat))
+            out.append((u, v))
         if len(out) == 1:
             raise ConfigError("`section.alignment` needs at least two vertices")
         object.__setattr__(self, "alignment", tuple(out))
         if out and self.alignment_start_km is None:
             raise ConfigError("`section.alignment_start_km` (chainage of the alignment's first vertex, km) "
                               "is required with an alignment")
+
+    @property
+    def alignment_lonlat(self) -> tuple[tuple[float, float], ...]:
+        """The alignment's vertices as WGS84 lon, lat (degrees), whatever CRS they were given in."""
+        if self.alignment_crs == "EPSG:4326":
+            return self.alignment
+        return tuple(utm_to_lonlat(e, n, self.alignment_crs) for e, n in self.alignment)
 
     @property
     def sign(self) -> float:

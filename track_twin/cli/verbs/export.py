@@ -155,9 +155,9 @@ class Exporter:
         self.written: list[Path] = []
         self.alignment = None
         if self.sec.alignment:
-            self.alignment = Alignment(self.sec.alignment, self.sec.alignment_start_km * 1e3)
+            self.alignment = Alignment(self.sec.alignment_lonlat, self.sec.alignment_start_km * 1e3)
         elif to == "geojson":
-            raise InputError("segments.geojson needs `section.alignment` (WGS84 lon/lat) in the config")
+            raise InputError("segments.geojson needs `section.alignment` in the config")
 
     def write(self, results, out: Path, *, by: str | None = None, speed_kmh: float | None = None,
               source_id: str | None = None) -> list[str]:
