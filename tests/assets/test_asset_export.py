@@ -200,3 +200,24 @@ def test_plot_tool_draws_the_geojson(tmp_path):
     assert p.returncode == 0, p.stderr
     assert "8 segment rows, 4 defects, 4 lanes" in p.stdout  # four iterations of two segments
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_levels_with_missing_samples_short_gaps_filled_long_refused():
+    from track_twin.assets.conditions import LevelRecord, from_levels
+    from track_twin.core.errors import InputError
+
+    result = load_result(SAMPLE)
+    ch = 12345.0 + np.asarray(result["grid_x_m"])
+    level = np.asarray(result["records"][0]["level_m"])
+    sec = SectionConfig(line_id="4080", track_id="1", km_at_x0=12.345)
+    gap = level.copy()
+    sel = (ch > 12380.0) & (ch < 12381.0)  # 1 m missing
+    gap[sel] = np.nan
+    filled = level.copy()
+    filled[sel] = np.interp(ch[sel], ch[~sel], level[~sel])
+    a = from_levels([LevelRecord("measured", "2026-01-05", 0.0, ch, gap, "bag:survey 1")], sec, speed_kmh=360.0)
+    b = from_levels([LevelRecord("measured", "2026-01-05", 0.0, ch, filled, "bag:survey 1")], sec, speed_kmh=360.0)
+    assert a.rows == b.rows and a.rows[0]["source_id"] == "bag:survey 1"
+    gap[(ch > 12380.0) & (ch < 12386.0)] = np.nan  # 6 m missing
+    with pytest.raises(InputError, match="m of missing level from chainage"):
+        from_levels([LevelRecord("measured", "2026-01-05", 0.0, ch, gap, "bag:survey 1")], sec, speed_kmh=360.0)

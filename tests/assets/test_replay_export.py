@@ -75,6 +75,8 @@ def test_exceptions_and_ifc_of_the_replay(replayed):
     # the condition is the latest survey's, not the prediction's
     assert cond["AssessmentType"] == "measured" and cond["AssessmentDate"] == report["surveys"][-1]["date"]
     assert cond["AssessmentCondition"] == "HIGH"
+    prov = el.get_psets(f.by_type("IfcProject")[0])["TrackTwin_Provenance"]
+    assert prov["source_id"] == "field_synthetic" and prov["config_hash"] == rows[0]["config_hash"]
 
 
 def test_replay_of_another_line_or_unfinished_is_refused(replayed, tmp_path, capsys):

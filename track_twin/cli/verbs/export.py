@@ -1,7 +1,8 @@
-"""``track-twin export``: a prediction's condition on the line's chainage, for asset management.
+"""``track-twin export``: results' conditions on the line's chainage, for asset management.
 
-Reads one or more ``prediction.json`` (of ``predict`` or ``run``) and the config's ``section``
-(line, track, chainage of x = 0, direction, optional WGS84 alignment) and ``quality``, and writes
+Reads one or more results — ``prediction.json`` (of ``predict`` or ``run``), a replay's report
+(``replay.json`` and its ``bag/``), a ``forecast.json`` — and the config's ``section`` (line,
+track, chainage of x = 0, direction, optional alignment) and ``quality``, and writes
 into DIR ``segments.csv`` (one row per 200 m segment and date), ``exceptions.csv`` (isolated
 defects), ``maintenance.csv`` (work extents), with an alignment ``segments.geojson`` and, with
 ifcopenshell installed, ``section.ifc`` (IFC 4.3).
@@ -26,7 +27,8 @@ from ...assets.writers import exceptions_csv, geojson, geojson_text, maintenance
 from ...core.errors import InputError
 from ..api import add_config, check_output_dir, config_of, section, speed_kmh
 
-HELP = "export a prediction's segment conditions, defects and work extents on the line's chainage (CSV, GeoJSON, IFC 4.3)"
+HELP = ("export a prediction's, replay's or forecast's segment conditions, defects and work extents on the "
+        "line's chainage (CSV, GeoJSON, IFC 4.3)")
 DESCRIPTION = __doc__.split("\n\n")[0]
 
 
@@ -164,6 +166,7 @@ class Exporter:
         """Export ``results`` (paths) into ``out``, all files or none; the lines to print."""
         sec, quality, alignment = self.sec, self.quality, self.alignment
         data = None
+        provs = []
         for path in results:
             kind, result = read_result(path)
             where = Path(path).resolve()
@@ -178,12 +181,17 @@ class Exporter:
                 part = from_forecast(result, sec, provenance=prov, by_date=by)
             else:
                 records, speed, replay_hash = replay_records(where, result, sec, source_id)
+                prov["source_id"] = source_id or replay_hash["measured_bag"]
                 prov["config_hash"] = config_hash(replay_hash, sec.to_dict(), quality.to_dict())
                 part = from_levels(records, sec, quality, speed_kmh=speed_kmh or speed, provenance=prov, by_date=by)
+            provs.append(prov)
             if data is None:
                 data = part
             else:
                 data.extend(part)
+        # the file's provenance: every result's (rows carry their own)
+        prov = {"twin_version": __version__,
+                **{k: "; ".join(dict.fromkeys(p[k] for p in provs)) for k in ("config_hash", "source_id")}}
         if alignment is not None and not alignment.covers(data.section_from_m, data.section_to_m):
             raise InputError(f"the alignment covers km {alignment.start_m / 1e3:.3f}-{alignment.end_m / 1e3:.3f}, "
                              f"shorter than the section km {data.section_from_m / 1e3:.3f}-"
