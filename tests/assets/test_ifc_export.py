@@ -134,6 +134,13 @@ def test_decreasing_chainage_gives_the_same_ifc_values():
     assert _course_props(a) == _course_props(b)
     st = [sorted(ifc_element.get_psets(r)["Pset_Stationing"]["Station"] for r in g.by_type("IfcReferent")) for g in (a, b)]
     assert st[0] == st[1] == [12345.0, 12400.0, 12435.0]
+    # the objects an asset register keys on keep their GlobalIds from one export to the next
+    def ids(g):
+        return {(t, e.Name): e.GlobalId for t in ("IfcProject", "IfcSite", "IfcAlignment", "IfcReferent", "IfcCourse")
+                for e in g.by_type(t)}
+    assert ids(a) == ids(b) and len(set(ids(a).values())) == len(ids(a)) == 3 + 3 + 2
+    all_ids = [e.GlobalId for e in a.by_type("IfcRoot")]
+    assert len(all_ids) == len(set(all_ids))
     # and not by accident: the same levels read as chainage down are another track
     c = ifcopenshell.file.from_string(ifc_text(from_prediction(result, down), None, {}))
     assert _course_props(c) != _course_props(a)

@@ -37,6 +37,7 @@ restores ``HIGH`` (target), IL triggers maintenance (``LOW``) and IAL replacemen
 from __future__ import annotations
 
 import math
+import uuid
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -199,10 +200,21 @@ def ifc_text(data: ExportData, alignment: Alignment | None, provenance: Mapping[
         referent_at[b] = api.alignment.add_stationing_referent(
             f, f"km {format_value('km_', b / 1e3)}", al, b - start_m, b)
 
+    # stable GlobalIds for what an asset register keys on (the project, site, alignment, each
+    # referent and ballast bed, by line, track and chainage): a re-export updates the same
+    # objects instead of adding new ones
+    key = f"track_twin/{sec.line_id}/{sec.track_id}"
+    for ent, what in ((project, "project"), (site, "site"), (al, "alignment")):
+        ent.GlobalId = _stable_guid(ifcopenshell, f"{key}/{what}")
+    for b, ref in referent_at.items():
+        ref.GlobalId = _stable_guid(ifcopenshell, f"{key}/referent/{b:.3f}")
+    if start_m not in referent_at:
+        first.GlobalId = _stable_guid(ifcopenshell, f"{key}/referent/{start_m:.3f}")
     courses = []
     for r in assessed:
         name = f"ballast bed km {format_value('km_', r['km_from'])}-{format_value('km_', r['km_to'])}"
         course = api.root.create_entity(f, ifc_class="IfcCourse", name=name, predefined_type="BALLASTBED")
+        course.GlobalId = _stable_guid(ifcopenshell, f"{key}/ballast_bed/{format_value('km_', r['km_from'])}")
         courses.append(course)
         cond = {"AssessmentCondition": CONDITION_OF_CLASS[r["quality_class"]],
                 "AssessmentDescription": (f"{r['source']} {r['quality_class']} (EN 13848-5): D1 max "
@@ -239,6 +251,11 @@ def ifc_text(data: ExportData, alignment: Alignment | None, provenance: Mapping[
         pset = api.pset.add_pset(f, product=project, name="TrackTwin_Forecast")
         api.pset.edit_pset(f, pset=pset, properties=props)
     return f.to_string()
+
+
+def _stable_guid(ifcopenshell, name: str) -> str:
+    """The IFC GlobalId (22 characters) of the name-based UUID (version 5) of ``name``."""
+    return ifcopenshell.guid.compress(uuid.uuid5(uuid.NAMESPACE_URL, name).hex)
 
 
 def _dms(deg: float) -> tuple[int, int, int, int]:
