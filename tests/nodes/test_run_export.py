@@ -32,8 +32,8 @@ def test_run_exports_its_prediction_at_the_end(ros_procs, tmp_path):
     summary = json.loads(stdout)
     names = ["segments.csv", "exceptions.csv", "maintenance.csv", "segments.geojson", "section.ifc"]
     assert summary["export"] == [str(export / n) for n in names]
-    # the same files as the export verb writes from the run's prediction.json (the IFC's GUIDs
-    # are drawn anew, so it is compared without them)
+    # the same files as the export verb writes from the run's prediction.json (section.ifc has a
+    # time stamp and fresh GlobalIds for its property sets and relations: compared by content below)
     report = bag.with_name("short_report")
     assert main(["export", str(report / "prediction.json"), "--config", str(cfg), "--out", str(tmp_path / "again"),
                  "--source-id", "short"]) == 0
@@ -44,8 +44,15 @@ def test_run_exports_its_prediction_at_the_end(ros_procs, tmp_path):
     assert rows[-1].split(",")[7] == "2030-01-03" and rows[-1].endswith(",short")  # dated; the bag's name
     import ifcopenshell
 
-    f = ifcopenshell.open(str(export / "section.ifc"))
-    assert len(f.by_type("IfcCourse")) == 2
+    import ifcopenshell.util.element as el
+
+    def courses(path):
+        f = ifcopenshell.open(str(path))  # held while its entities are read
+        return {c.GlobalId: {k: {p: v for p, v in ps.items() if p != "id"} for k, ps in el.get_psets(c).items()}
+                for c in f.by_type("IfcCourse")}
+
+    mine = courses(export / "section.ifc")
+    assert len(mine) == 2 and mine == courses(tmp_path / "again" / "section.ifc")
 
 
 def test_run_export_is_checked_before_the_graph_starts(tmp_path, capsys):
