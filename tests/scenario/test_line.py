@@ -36,7 +36,7 @@ def small_line(tmp_path_factory):
     """4 sections of 40 m kept (10 m margins + 10 m overlap at each end): a 200 m profile."""
     d = tmp_path_factory.mktemp("line")
     prof = _profile(d / "profile.csv", 200.0)
-    return sections_from_profile(str(prof), CFG, section_m=40.0, overlap_m=10.0, seed=5)
+    return sections_from_profile(str(prof), CFG, section_m=40.0, overlap_m=10.0, tail_m=10.0, seed=5)
 
 
 @pytest.fixture(scope="module")
@@ -141,7 +141,7 @@ def _cli(*args, cwd=None):
 
 
 def _line_yaml(path: Path, sections: str, profile: str | None = None) -> Path:
-    head = "line: {name: L1, seed: 1" + (f", profile: {profile}" if profile else "") + "}\n"
+    head = "line: {name: L1, seed: 1, overlap_m: 10, tail_m: 10" + (f", profile: {profile}" if profile else "") + "}\n"
     path.write_text(head + "config: {prediction: {delta_cycles: 5.0e+5, n_max: 1.0e+6}}\nsections:\n" + sections)
     return path
 
@@ -190,3 +190,20 @@ def test_line_config_sections_with_overrides_run_from_the_cli(tmp_path):
     assert (tmp_path / "o" / "segments.csv").exists() and (tmp_path / "o" / "line.png").stat().st_size > 0
     r2 = _cli(str(y), "--out", str(tmp_path / "o"), "--json", "--quiet")
     assert json.loads(r2.stdout)["skipped"] == 2
+
+
+def test_every_section_runs_to_n_max_and_an_adaptive_step_is_refused(small_line, tmp_path):
+    """One stop for the whole line: y_max (here reached in the first block) stops no section, so
+    that all sections end at the same N; an adaptive ΔN (one schedule per section) is refused."""
+    import dataclasses
+
+    tight = {**CFG, "prediction": {**CFG["prediction"], "y_max": 1.0e-5}}
+    spec = dataclasses.replace(small_line.sections[0], config=tight)
+    r = run_section(spec)
+    assert r["cycles"][-1] == 1.0e6 and r["tau_m"].max() > 1.0e-5
+    adaptive = {"prediction": {"adaptive": True}}
+    with pytest.raises(ConfigError, match="adaptive"):
+        sections_from_profile(small_line.sections[0].profile, adaptive, section_m=40.0, overlap_m=10.0)
+    y = _line_yaml(tmp_path / "l.yaml", "  - {from_km: 1.00, to_km: 1.04, prediction: {adaptive: true}}\n")
+    with pytest.raises(ConfigError, match="section 0: `prediction.adaptive` must be false"):
+        load_line(y)

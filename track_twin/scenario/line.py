@@ -6,9 +6,17 @@ as a list of **sections**, each one an ordinary prediction
 
 * every section *keeps* its results over ``[keep_from_m, keep_to_m]`` of the chainage; the kept
   ranges of a line are ordered and do not overlap;
-* its wheels run over ``[keep_from_m - overlap_m, keep_to_m + overlap_m]`` (the window of
-  :func:`track_twin.field.section.measured_section`), so that the window's ends — where only part
-  of the train passes and the wheels enter the model — lie outside what is kept;
+* its wheels run over ``[keep_from_m - overlap_m, keep_to_m + tail_m]`` (the window of
+  :func:`track_twin.field.section.measured_section`), so that the window's ends lie outside what
+  is kept.  The two are not alike: the response is causal, so the **lead-in** ``overlap_m``
+  must outlast the wake of the vehicle's start (its slowest mode, which decays over
+  :func:`wake_length_m`, about 42 m for the default vehicle at 100 m/s), while the **tail**
+  ``tail_m`` needs only the vehicle's wheel span and the rail's bending reach (a few
+  characteristic lengths, under 1 m each);
+* every section runs to the same load-cycle count, ``prediction.n_max``, on the same fixed
+  ΔN: ``prediction.y_max`` does not stop a section (each window would stop when its own worst
+  sleeper, often one in its lead-in, reached it: sections at different N), and an adaptive ΔN
+  is refused (each window would choose its own);
 * the model keeps the configured margins before and after the wheel run
   (``passage.start_x_m`` and ``track.length_m - passage.end_x_m``).
 
@@ -26,9 +34,11 @@ sections are shared among workers.  Pure of ROS; numpy/scipy and the scenario la
 from __future__ import annotations
 
 import copy
+import dataclasses
 import hashlib
 import json
 import math
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
@@ -41,12 +51,19 @@ from .config import load_config, load_yaml_file, section, section_class
 
 __all__ = [
     "LineSpec", "SectionSpec", "load_line", "profile_extent_m", "run_section", "section_seed",
-    "sections_from_profile",
+    "sections_from_profile", "wake_length_m",
 ]
 
 #: config sections a line section may override
 SECTION_OVERRIDES = ("track", "integration", "vehicle", "contact", "passage", "irregularity", "quality",
                      "settlement", "prediction")
+#: default lead-in (m of wheel run before what is kept): 2.2 wake lengths of the default
+#: vehicle (46 m, :func:`wake_length_m`), where its start transient is down to e^-2.2 = 11 %
+DEFAULT_OVERLAP_M = 100.0
+#: default tail (m of wheel run after what is kept): wheel span + rail bending reach, with room
+DEFAULT_TAIL_M = 20.0
+#: y_max given to every section: the largest the config accepts, so that it never stops one
+_NO_Y_MAX_M = 1.0
 
 
 def section_seed(line_seed: int, chainage_m: float) -> int:
@@ -97,6 +114,8 @@ class SectionSpec:
             "config": self.config, "seed": self.seed, "profile": self.profile, "rail": self.rail,
             "max_gap_m": self.max_gap_m,
             "profile_stat": _stat(self.profile),
+            # what run_section does with them: 2 = every section to N = n_max, y_max no stop
+            "scheme": 2,
         }, sort_keys=True, default=str)
         h = hashlib.sha256(body.encode()).hexdigest()[:12]
         return f"{int(round(self.keep_from_m * 1000)):012d}-{int(round(self.keep_to_m * 1000)):012d}-{h}"
@@ -154,6 +173,53 @@ def profile_extent_m(path: str, rail: str = "mean", max_gap_m: float = 0.0) -> t
     return float(prof.x_m[0]), float(prof.x_m[-1])
 
 
+def _check_schedule(config: Mapping[str, Any], where: str) -> None:
+    """Refuse what would give the sections of one line different cycle schedules."""
+    if section(config, "prediction").adaptive:
+        raise ConfigError(f"{where}: `prediction.adaptive` must be false on a line: each section would choose "
+                          "its own ΔN, and sections must share one cycle schedule (fixed delta_cycles)")
+
+
+def wake_length_m(config: Mapping[str, Any] | None = None) -> float:
+    """Distance over which the start transient of a passage decays by e, m.
+
+    A window's wheels start from a static pose, whereas in a longer model the same vehicle
+    arrives there moving, with the response the irregularity behind it left.  The difference is
+    a free vibration of the vehicle, which decays as ``exp(-sigma t)`` in its slowest mode, so
+    over ``v / sigma`` metres at speed ``v``.  The modes are those of the vehicle's ``M``,
+    ``C``, ``K`` with each wheel on the track's static point stiffness (Winkler beam,
+    ``8 EI beta^3`` with ``beta = (k / 4 EI)^(1/4)``, ``k`` the support stiffness per metre)
+    in series with the linearised Hertz spring; a vehicle without DOFs (moving force) leaves
+    only the track's own transient, given here as the beam's characteristic length ``1 / beta``.
+    """
+    from scipy.linalg import eigvals
+
+    from .assemble import build_scenario
+
+    sc = build_scenario(dict(config or {}))
+    track, veh = sc.track, sc.vehicle
+    tc = track.config
+    ei = tc.youngs_modulus_pa * tc.second_moment_m4
+    k = tc.support_stiffness_n_per_m / tc.sleeper_spacing_m
+    beta = (k / (4.0 * ei)) ** 0.25
+    nv = 0 if veh is None else np.asarray(veh.M).shape[0]
+    if nv == 0:
+        return float(1.0 / beta)
+    k_track = 8.0 * ei * beta**3
+    fs = np.asarray(veh.static_wheel_loads_n, dtype=float)
+    ch = float(sc.hertz_coefficient)
+    # linearised Hertz stiffness at the static load: dF/d(delta) = 1.5 CH^(2/3) F^(1/3)
+    k_h = 1.5 * ch ** (2.0 / 3.0) * np.cbrt(fs)
+    kw = 1.0 / (1.0 / k_track + 1.0 / k_h)
+    K = np.array(veh.K, dtype=float)
+    for j, dof in enumerate(veh.wheel_dofs):
+        K[dof, dof] += kw[j]
+    M, C = np.asarray(veh.M, dtype=float), np.asarray(veh.C, dtype=float)
+    A = np.block([[np.zeros((nv, nv)), np.eye(nv)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+    sigma = float(np.min(-eigvals(A).real))
+    return float(sc.passage.speed_m_s / sigma)
+
+
 def _check_sections(sections: list[SectionSpec], where: str) -> None:
     if not sections:
         raise ConfigError(f"{where}: no sections")
@@ -162,6 +228,17 @@ def _check_sections(sections: list[SectionSpec], where: str) -> None:
             raise ConfigError(f"{where}: sections are not in chainage order ({b.label} after {a.label})")
         if b.keep_from_m < a.keep_to_m - 1e-9:
             raise ConfigError(f"{where}: {a.label} and {b.label} overlap")
+
+
+def _run_from_m(keep_from_m: float, overlap_m: float, config: Mapping[str, Any], grid_m: float) -> float:
+    """Start of the wheel run: ``overlap_m`` before the kept range or a little more, so that the
+    window's model starts on the line's sleeper grid (``grid_m`` + whole bays).  Sections then
+    put their sleepers at the same chainages, as one long model would: otherwise two windows
+    would sample the profile at sleepers up to half a bay apart."""
+    lead, _ = _margins_m(config)
+    a = float(section(config, "track").sleeper_spacing_m)
+    bays = math.floor((keep_from_m - overlap_m - lead - grid_m) / a + 1e-9)
+    return round(grid_m + bays * a + lead, 6)
 
 
 def _check_covered(sections: list[SectionSpec], path: str, rail: str, max_gap_m: float,
@@ -184,8 +261,9 @@ def sections_from_profile(
     path: str,
     config: Mapping[str, Any] | None = None,
     *,
-    section_m: float = 60.0,
-    overlap_m: float = 20.0,
+    section_m: float = 100.0,
+    overlap_m: float = DEFAULT_OVERLAP_M,
+    tail_m: float = DEFAULT_TAIL_M,
     seed: int = 0,
     rail: str = "mean",
     max_gap_m: float = 0.0,
@@ -194,8 +272,9 @@ def sections_from_profile(
 ) -> LineSpec:
     """Cut a profile longer than the model into sections of ``section_m`` kept metres.
 
-    The line is what the profile covers less, at each end, the model's margin and the
-    ``overlap_m`` of the wheel run beyond the kept range; the last section is shorter when the
+    The line is what the profile covers less, at its start, the model's margin and the
+    lead-in ``overlap_m`` (wheel run before each kept range, m) and, at its end, the tail
+    ``tail_m`` (wheel run after it, m) and the margin; the last section is shorter when the
     line is not a whole number of sections.
 
     Raises
@@ -204,23 +283,26 @@ def sections_from_profile(
         A profile too short for one section with its margins.
     """
     config = dict(config or {})
-    if not section_m > 0 or not overlap_m >= 0:
-        raise ConfigError(f"section length must be > 0 and overlap >= 0 m, got {section_m:g}, {overlap_m:g}")
+    if not section_m > 0 or not overlap_m >= 0 or not tail_m >= 0:
+        raise ConfigError(f"section length must be > 0 and overlap, tail >= 0 m, got {section_m:g}, "
+                          f"{overlap_m:g}, {tail_m:g}")
+    _check_schedule(config, f"config of {path}")
     c0, c1 = profile_extent_m(path, rail, max_gap_m)
     lead, tail = _margins_m(config)
-    a, b = c0 + lead + overlap_m, c1 - tail - overlap_m
+    a, b = c0 + lead + overlap_m, c1 - tail - tail_m
     if b - a < 1.0:
         raise InputError(
             f"{path} covers {c1 - c0:.1f} m: too short for one section ({lead:g} m + {overlap_m:g} m before "
-            f"and {overlap_m:g} m + {tail:g} m after what is kept)"
+            f"and {tail_m:g} m + {tail:g} m after what is kept)"
         )
     n = int(math.ceil((b - a) / section_m - 1e-9))
     # the section bounds in whole mm, so that the seeds and file keys are exact
     edges = [round(a + k * section_m, 3) for k in range(n)] + [round(b, 3)]
     out = []
     for i, (k0, k1) in enumerate(zip(edges, edges[1:])):
-        out.append(SectionSpec(i, k0, k1, k0 - overlap_m, k1 + overlap_m, config, section_seed(seed, k0),
-                               str(path), rail, max_gap_m))
+        # the first window's model starts at the profile's start: the line's sleeper grid
+        out.append(SectionSpec(i, k0, k1, _run_from_m(k0, overlap_m, config, c0), k1 + tail_m, config,
+                               section_seed(seed, k0), str(path), rail, max_gap_m))
     return LineSpec(name, track, int(seed), tuple(out), float(section(config, "quality").segment_length))
 
 
@@ -236,20 +318,23 @@ def load_line(path: str | Path) -> LineSpec:
 
     The file is a mapping::
 
-        line: {name: LGV, track: "1", seed: 7, overlap_m: 20, profile: survey.csv, rail: mean}
+        line: {name: LGV, track: "1", seed: 7, overlap_m: 100, tail_m: 20, profile: survey.csv, rail: mean}
         config: {track: {...}, prediction: {...}, ...}   # every section's base (or a file name)
         sections:
           - {from_km: 12.000, to_km: 12.060}
           - {from_km: 12.060, to_km: 12.120, settlement: {...}, prediction: {...}}
 
     Each section's overrides are merged key by key into the base; every section's config is
-    validated before any work starts.  Without ``line.profile`` each section's profile is
-    generated from the ``irregularity`` section with the section's own seed.
+    validated before any work starts.  ``overlap_m`` (default :data:`DEFAULT_OVERLAP_M`) and
+    ``tail_m`` (default :data:`DEFAULT_TAIL_M`) are the wheel run before and after each kept
+    range.  Without ``line.profile`` each section's profile is generated from the
+    ``irregularity`` section with the section's own seed.
 
     Raises
     ------
     ConfigError
-        Unknown keys, overlapping or unordered sections, an invalid section config.
+        Unknown keys, overlapping or unordered sections, an invalid section config, an
+        adaptive ΔN.
     InputError
         A profile that does not cover the sections.
     """
@@ -263,7 +348,7 @@ def load_line(path: str | Path) -> LineSpec:
     head = data.get("line") or {}
     if not isinstance(head, dict):
         raise ConfigError(f"line config {p}: `line` must be a mapping")
-    known = {"name", "track", "seed", "overlap_m", "profile", "rail", "max_gap_m"}
+    known = {"name", "track", "seed", "overlap_m", "tail_m", "profile", "rail", "max_gap_m"}
     bad = set(head) - known
     if bad:
         raise ConfigError(f"line config {p}: unknown key `line.{sorted(bad)[0]}` (known: {', '.join(sorted(known))})")
@@ -276,16 +361,18 @@ def load_line(path: str | Path) -> LineSpec:
         section_class(name).from_mapping(body)
     try:
         seed = int(head.get("seed", 0))
-        overlap = float(head.get("overlap_m", 20.0))
+        overlap = float(head.get("overlap_m", DEFAULT_OVERLAP_M))
+        tail_run = float(head.get("tail_m", DEFAULT_TAIL_M))
         max_gap = float(head.get("max_gap_m", 0.0))
     except (TypeError, ValueError):
-        raise ConfigError(f"line config {p}: `line.seed`, `overlap_m` and `max_gap_m` must be numbers") from None
-    if not 0 <= seed <= 2**63 - 1 or not overlap >= 0:
-        raise ConfigError(f"line config {p}: `line.seed` must be >= 0 and `overlap_m` >= 0")
+        raise ConfigError(f"line config {p}: `line.seed`, `overlap_m`, `tail_m` and `max_gap_m` must be numbers") from None
+    if not 0 <= seed <= 2**63 - 1 or not overlap >= 0 or not tail_run >= 0:
+        raise ConfigError(f"line config {p}: `line.seed` must be >= 0, `overlap_m` and `tail_m` >= 0")
     profile = head.get("profile")
     if profile is not None:
         profile = str(p.parent / profile) if not Path(profile).is_absolute() else str(profile)
     rail = str(head.get("rail", "mean"))
+    grid = profile_extent_m(profile, rail, max_gap)[0] if profile is not None else 0.0
     out: list[SectionSpec] = []
     for i, s in enumerate(data["sections"]):
         where = f"line config {p}: section {i}"
@@ -308,8 +395,11 @@ def load_line(path: str | Path) -> LineSpec:
                 section_class(name).from_mapping(body)
             except ConfigError as e:
                 raise ConfigError(f"{where}: {e}") from None
-        out.append(SectionSpec(i, k0, k1, k0 - overlap, k1 + overlap, cfg, section_seed(seed, k0),
-                               profile, rail, max_gap))
+        _check_schedule(cfg, where)
+        # sleepers on one grid along the line: whole bays from the profile's start (chainage 0
+        # without a profile)
+        out.append(SectionSpec(i, k0, k1, _run_from_m(k0, overlap, cfg, grid), k1 + tail_run, cfg,
+                               section_seed(seed, k0), profile, rail, max_gap))
     _check_sections(out, f"line config {p}")
     if out[0].run_from_m - _margins_m(out[0].config)[0] < 0 and profile is None:
         raise ConfigError(f"line config {p}: the first section's model would start before chainage 0")
@@ -359,6 +449,13 @@ def run_section(spec: SectionSpec) -> dict[str, Any]:
     else:
         cfg, origin = _generated_config(spec)
         setup = build_prediction(cfg)
+    # one stop for every section of the line: N = n_max (see the module docstring); the
+    # plausibility warning on so large a y_max is for a user's unit mistake, not for this
+    from ..core.limits import PlausibilityWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PlausibilityWarning)
+        setup.config = dataclasses.replace(setup.config, y_max=_NO_Y_MAX_M)
     result = setup.run()
     x = setup.grid_x_m + origin
     q = setup.base.quality

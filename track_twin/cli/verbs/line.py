@@ -28,10 +28,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--profile", metavar="PROFILE.csv",
                    help="survey or x_m,level_m CSV on the chainage, longer than the model: cut into windows")
     p.add_argument("--config", metavar="FILE.yaml", help="with --profile: the config of every section")
-    p.add_argument("--section-m", type=number(1.0, 1e4, unit="m"), default=60.0, metavar="M",
-                   help="with --profile: length kept per section, m (default 60)")
-    p.add_argument("--overlap-m", type=number(0.0, 1e3, unit="m"), default=20.0, metavar="M",
-                   help="with --profile: wheel run beyond each end of what is kept, m (default 20)")
+    p.add_argument("--section-m", type=number(1.0, 1e4, unit="m"), default=100.0, metavar="M",
+                   help="with --profile: length kept per section, m (default 100)")
+    p.add_argument("--overlap-m", type=number(0.0, 1e4, unit="m"), default=None, metavar="M",
+                   help="with --profile: lead-in, the wheel run before what is kept, m (default 100: "
+                   "the vehicle's start transient decays over about 46 m)")
+    p.add_argument("--tail-m", type=number(0.0, 1e3, unit="m"), default=None, metavar="M",
+                   help="with --profile: wheel run after what is kept, m (default 20)")
     p.add_argument("--seed", type=number(0, 2**32 - 1, integer=True), default=0,
                    help="with --profile: line seed (default 0)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
@@ -66,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
     if args.line_command != "predict":
         raise InputError("give a command: track-twin line predict ...")
     from ...scenario.executors import make_executor
-    from ...scenario.line import load_line, sections_from_profile
+    from ...scenario.line import DEFAULT_OVERLAP_M, DEFAULT_TAIL_M, load_line, sections_from_profile
     from ...scenario.line_run import line_figure, run_line, segment_rows, write_segments_csv
 
     if (args.line is None) == (args.profile is None):
@@ -75,11 +78,17 @@ def run(args: argparse.Namespace) -> int:
     if args.profile is not None:
         from ...scenario.config import load_config
 
-        line = sections_from_profile(args.profile, load_config(args.config), section_m=args.section_m,
-                                     overlap_m=args.overlap_m, seed=args.seed, name=Path(args.profile).stem)
+        line = sections_from_profile(
+            args.profile, load_config(args.config), section_m=args.section_m,
+            overlap_m=DEFAULT_OVERLAP_M if args.overlap_m is None else args.overlap_m,
+            tail_m=DEFAULT_TAIL_M if args.tail_m is None else args.tail_m,
+            seed=args.seed, name=Path(args.profile).stem)
     else:
         if args.config:
             raise InputError("--config goes with --profile; a line config holds its own `config`")
+        if args.overlap_m is not None or args.tail_m is not None:
+            raise InputError("--overlap-m and --tail-m go with --profile; a line config sets "
+                             "`line.overlap_m` and `line.tail_m`")
         line = load_line(args.line)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
