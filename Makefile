@@ -85,6 +85,7 @@ bench: setup
 	$(PY) tools/bench_live.py
 	$(PY) tools/bench_replay.py
 	$(PY) tools/bench_calibrate.py
+	$(PY) tools/bench_line.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info track_twin/core/*.so msg_defs/build

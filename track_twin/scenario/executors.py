@@ -19,6 +19,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import logging
 import multiprocessing
+import os
 from typing import Any, Callable, Iterable
 
 from ..core.errors import InputError
@@ -27,6 +28,35 @@ __all__ = ["DaskExecutor", "Executor", "PoolExecutor", "SerialExecutor", "make_e
 
 #: seconds to reach an existing Dask scheduler before giving up
 CONNECT_TIMEOUT_S = 5.0
+
+#: one BLAS/OpenMP thread per worker process: a section is single-threaded work, and N workers
+#: each starting a thread per core would oversubscribe the cores (Dask's nannies set the same)
+ONE_THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+def _one_thread_worker() -> None:
+    """Pool initialiser (the environment of later subprocesses; a worker's own BLAS has read
+    its environment when numpy was imported, which the forkserver may have done already)."""
+    os.environ.update(ONE_THREAD_ENV)
+
+
+def _start_forkserver_one_thread() -> None:
+    """Start the forkserver, if not running yet, with one BLAS thread in its environment.
+
+    The forkserver imports the parent's ``__main__`` (and so numpy) before it forks any
+    worker, so the variables must be in its environment when it starts; the parent's own
+    environment is put back at once (its numpy has read it already).
+    """
+    from multiprocessing import forkserver
+
+    saved = {k: os.environ.get(k) for k in ONE_THREAD_ENV}
+    os.environ.update({k: v for k, v in ONE_THREAD_ENV.items() if saved[k] is None})
+    try:
+        forkserver.ensure_running()
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
 
 
 class Executor:
@@ -83,8 +113,11 @@ class PoolExecutor(Executor):
         if context not in multiprocessing.get_all_start_methods():
             context = "spawn"
         self.workers = int(workers)
+        if context == "forkserver":
+            _start_forkserver_one_thread()
         self._pool = cf.ProcessPoolExecutor(max_workers=self.workers,
-                                            mp_context=multiprocessing.get_context(context))
+                                            mp_context=multiprocessing.get_context(context),
+                                            initializer=_one_thread_worker)
 
     def submit(self, fn, arg):
         return self._pool.submit(fn, arg)
