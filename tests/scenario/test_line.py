@@ -207,3 +207,52 @@ def test_every_section_runs_to_n_max_and_an_adaptive_step_is_refused(small_line,
     y = _line_yaml(tmp_path / "l.yaml", "  - {from_km: 1.00, to_km: 1.04, prediction: {adaptive: true}}\n")
     with pytest.raises(ConfigError, match="section 0: `prediction.adaptive` must be false"):
         load_line(y)
+
+
+def test_a_killed_pool_worker_costs_only_a_retry(small_line, serial_results, tmp_path):
+    """kill -9 a local pool worker while it runs a section: that section is retried on a new
+    worker, the other worker's section goes on, every result is there and unchanged."""
+    with PoolExecutor(2) as ex:
+        killed = []
+
+        def killer():
+            t_end = time.time() + 60
+            while time.time() < t_end and not list((tmp_path / "sections").glob("*.npz")):
+                time.sleep(0.02)
+            while time.time() < t_end and not ex.busy_pids():
+                time.sleep(0.01)
+            pid = ex.busy_pids()[0]
+            os.kill(pid, signal.SIGKILL)
+            killed.append(pid)
+
+        th = threading.Thread(target=killer, daemon=True)
+        th.start()
+        run = run_line(small_line, tmp_path, ex)
+        th.join(5)
+        assert killed and killed[0] not in ex.pids and ex.replaced == 1
+    assert not run.failed and sorted(run.results) == list(range(len(small_line.sections)))
+    # only the killed worker's section (none if it had just finished one when the signal came)
+    assert len(run.retried) <= 1
+    _same(serial_results, run.results)
+
+
+def test_a_pool_worker_that_dies_fails_only_its_own_task():
+    from track_twin.scenario.executors import WorkerLost
+
+    with PoolExecutor(2) as ex:
+        a, b = ex.submit(time.sleep, 30.0), ex.submit(time.sleep, 30.0)
+        t_end = time.time() + 20
+        while len(ex.busy_pids()) < 2 and time.time() < t_end:
+            time.sleep(0.01)
+        victim = ex.busy_pids()[0]
+        t0 = time.perf_counter()
+        os.kill(victim, signal.SIGKILL)
+        done, _ = ex.wait_first([a, b])
+        assert time.perf_counter() - t0 < 10.0
+        (lost,) = done
+        with pytest.raises(WorkerLost, match=f"worker process {victim} died"):
+            lost.result()
+        other = b if lost is a else a
+        assert not other.done()  # the other worker's task goes on
+        assert ex.submit(abs, -3).result(timeout=20) == 3  # on the new worker
+        assert victim not in ex.pids and len(ex.pids) == 2 and ex.replaced == 1

@@ -7,8 +7,9 @@ on one core, on ``N`` local processes or on a Dask cluster.  ``fn`` must be a mo
 function and ``arg`` picklable (they travel to other processes).
 
 * :class:`SerialExecutor`: runs each task when submitted (a failure is kept in its future).
-* :class:`PoolExecutor`: ``concurrent.futures.ProcessPoolExecutor`` in a ``forkserver`` (or
-  ``spawn``) context — no fork of a parent that may hold threads or a ROS context.
+* :class:`PoolExecutor`: N worker processes started from a ``forkserver`` (or ``spawn``)
+  context — no fork of a parent that may hold threads or a ROS context; a worker that dies
+  fails only its own task and is replaced.
 * :class:`DaskExecutor`: ``dask.distributed`` — a ``LocalCluster`` of N one-thread worker
   processes, or an existing scheduler by address, reached within a connect timeout.  Dask is
   the optional extra ``track_twin[cluster]``; without it, one line says so.
@@ -24,7 +25,7 @@ from typing import Any, Callable, Iterable
 
 from ..core.errors import InputError
 
-__all__ = ["DaskExecutor", "Executor", "PoolExecutor", "SerialExecutor", "make_executor"]
+__all__ = ["DaskExecutor", "Executor", "PoolExecutor", "SerialExecutor", "WorkerLost", "make_executor"]
 
 #: seconds to reach an existing Dask scheduler before giving up
 CONNECT_TIMEOUT_S = 5.0
@@ -32,12 +33,6 @@ CONNECT_TIMEOUT_S = 5.0
 #: one BLAS/OpenMP thread per worker process: a section is single-threaded work, and N workers
 #: each starting a thread per core would oversubscribe the cores (Dask's nannies set the same)
 ONE_THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-
-
-def _one_thread_worker() -> None:
-    """Pool initialiser (the environment of later subprocesses; a worker's own BLAS has read
-    its environment when numpy was imported, which the forkserver may have done already)."""
-    os.environ.update(ONE_THREAD_ENV)
 
 
 def _start_forkserver_one_thread() -> None:
@@ -102,12 +97,60 @@ class SerialExecutor(Executor):
         return fut
 
 
+class WorkerLost(RuntimeError):
+    """The process running a task died (killed, out of memory, crashed) before it answered."""
+
+
+def _worker_main(conn) -> None:
+    """A pool worker: run ``(fn, arg)`` messages one at a time, answer ``(ok, value)``; ``None``
+    ends it.  Ctrl-C is the parent's to handle (it ends the workers), not each worker's."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    os.environ.update(ONE_THREAD_ENV)
+    while True:
+        try:
+            msg = conn.recv()
+        except EOFError:  # the parent is gone
+            return
+        if msg is None:
+            return
+        fn, arg = msg
+        try:
+            answer = (True, fn(arg))
+        except BaseException as exc:  # noqa: BLE001 - sent to the parent, which reports it
+            answer = (False, exc)
+        try:
+            conn.send(answer)
+        except Exception as exc:  # noqa: BLE001 - an answer that does not pickle
+            conn.send((False, RuntimeError(f"the task's answer could not be sent back: {exc!r}")))
+
+
+class _Worker:
+    def __init__(self, ctx):
+        self.conn, child = ctx.Pipe()
+        self.proc = ctx.Process(target=_worker_main, args=(child,), daemon=True)
+        self.proc.start()
+        child.close()
+        self.future: cf.Future | None = None
+
+
 class PoolExecutor(Executor):
-    """``workers`` local processes (``concurrent.futures``, ``forkserver`` or ``spawn`` context)."""
+    """``workers`` local processes (``forkserver``, or ``spawn`` where there is none), one task
+    at a time each.
+
+    Unlike ``concurrent.futures.ProcessPoolExecutor``, whose every pending future fails when one
+    worker dies, a worker that dies (``kill -9``, out of memory) fails only the task it was
+    running, with :class:`WorkerLost`, and is replaced by a new process: the line runner
+    retries that one section, as on Dask.
+    """
 
     name = "process pool"
 
     def __init__(self, workers: int, context: str = "forkserver"):
+        import collections
+        import threading
+
         if context not in ("forkserver", "spawn"):
             raise InputError(f"process context must be forkserver or spawn, got {context!r}")
         if context not in multiprocessing.get_all_start_methods():
@@ -115,15 +158,113 @@ class PoolExecutor(Executor):
         self.workers = int(workers)
         if context == "forkserver":
             _start_forkserver_one_thread()
-        self._pool = cf.ProcessPoolExecutor(max_workers=self.workers,
-                                            mp_context=multiprocessing.get_context(context),
-                                            initializer=_one_thread_worker)
+        self._ctx = multiprocessing.get_context(context)
+        self._queue: collections.deque = collections.deque()
+        self._lock = threading.Lock()
+        self._wake_r, self._wake_w = os.pipe()
+        self._closing = False
+        self.replaced = 0  # workers that died and were replaced
+        self._workers = [_Worker(self._ctx) for _ in range(self.workers)]
+        self._thread = threading.Thread(target=self._manage, name="track-twin pool", daemon=True)
+        self._thread.start()
+
+    @property
+    def pids(self) -> list[int]:
+        """Process ids of the current workers."""
+        return [w.proc.pid for w in self._workers]
+
+    def busy_pids(self) -> list[int]:
+        """Process ids of the workers running a task now."""
+        return [w.proc.pid for w in self._workers if w.future is not None]
 
     def submit(self, fn, arg):
-        return self._pool.submit(fn, arg)
+        fut: cf.Future = cf.Future()
+        with self._lock:
+            if self._closing:
+                raise RuntimeError("the pool is closed")
+            self._queue.append((fut, fn, arg))
+        os.write(self._wake_w, b"x")
+        return fut
+
+    def _dispatch(self) -> None:
+        for w in self._workers:
+            while w.future is None:
+                with self._lock:
+                    if not self._queue:
+                        return
+                    fut, fn, arg = self._queue.popleft()
+                if not fut.set_running_or_notify_cancel():
+                    continue  # cancelled while queued
+                try:
+                    w.conn.send((fn, arg))
+                except Exception as exc:  # noqa: BLE001 - an argument that does not pickle, a dead pipe
+                    fut.set_exception(exc)
+                    continue
+                w.future = fut
+
+    def _manage(self) -> None:
+        from multiprocessing.connection import wait
+
+        while True:
+            with self._lock:
+                if self._closing:
+                    return
+            self._dispatch()
+            ready = set(wait([self._wake_r] + [w.conn for w in self._workers]
+                             + [w.proc.sentinel for w in self._workers]))
+            if self._wake_r in ready:
+                os.read(self._wake_r, 4096)
+            for i, w in enumerate(list(self._workers)):
+                answered = False
+                if w.conn in ready or w.proc.sentinel in ready:
+                    try:
+                        if w.conn.poll():
+                            ok, value = w.conn.recv()
+                            answered = True
+                            fut, w.future = w.future, None
+                            if fut is not None:
+                                fut.set_result(value) if ok else fut.set_exception(value)
+                    except (EOFError, OSError):
+                        pass
+                if w.proc.sentinel in ready and not answered and not w.proc.is_alive():
+                    fut, w.future = w.future, None
+                    if fut is not None:
+                        fut.set_exception(WorkerLost(
+                            f"worker process {w.proc.pid} died (exit code {w.proc.exitcode}) while running it"))
+                    w.conn.close()
+                    with self._lock:
+                        if self._closing:
+                            return
+                    self._workers[i] = _Worker(self._ctx)
+                    self.replaced += 1
 
     def close(self) -> None:
-        self._pool.shutdown(wait=True, cancel_futures=True)
+        with self._lock:
+            self._closing = True
+            queued = list(self._queue)
+            self._queue.clear()
+        for fut, _, _ in queued:
+            fut.cancel()
+        os.write(self._wake_w, b"x")
+        self._thread.join(10.0)
+        for w in self._workers:
+            if w.future is None and w.proc.is_alive():
+                try:
+                    w.conn.send(None)  # idle: let it end
+                except OSError:
+                    pass
+            else:
+                w.proc.terminate()  # still running a task (an interrupted run): stop it
+        for w in self._workers:
+            w.proc.join(5.0)
+            if w.proc.is_alive():
+                w.proc.kill()
+                w.proc.join(1.0)
+            w.conn.close()
+            if w.future is not None:
+                w.future.cancel() or w.future.set_exception(WorkerLost("the pool was closed while it ran"))
+        os.close(self._wake_r)
+        os.close(self._wake_w)
 
 
 def _import_dask():
