@@ -256,3 +256,15 @@ def test_a_pool_worker_that_dies_fails_only_its_own_task():
         assert not other.done()  # the other worker's task goes on
         assert ex.submit(abs, -3).result(timeout=20) == 3  # on the new worker
         assert victim not in ex.pids and len(ex.pids) == 2 and ex.replaced == 1
+
+
+def test_the_line_figure_gives_dates_when_the_sections_share_a_traffic(small_line, serial_results, tmp_path):
+    from track_twin.scenario.line_run import line_figure, line_traffic
+
+    rows = segment_rows(small_line, serial_results)
+    assert line_traffic(serial_results) is None  # no traffic rate in the config: cycles only
+    dated = {i: {**r, "traffic_rate": 2.0e4, "start_date": "2026-01-01"} for i, r in serial_results.items()}
+    assert line_traffic(dated) == (2.0e4, "2026-01-01")
+    assert line_traffic({**dated, 0: serial_results[0]}) is None  # not shared: no one date axis
+    path = line_figure(rows, tmp_path / "line.png", traffic=line_traffic(dated))
+    assert path.stat().st_size > 10_000

@@ -29,7 +29,8 @@ from ..core.settlement_loop.records import crossing_cycles
 from .executors import Executor
 from .line import LineSpec, SectionSpec, run_section
 
-__all__ = ["LINE_COLUMNS", "LineRun", "SEGMENT_COLUMNS", "merge_line", "run_line", "segment_rows", "write_segments_csv"]
+__all__ = ["LINE_COLUMNS", "LineRun", "SEGMENT_COLUMNS", "line_figure", "line_traffic", "merge_line", "run_line",
+           "segment_rows", "write_segments_csv"]
 
 #: columns of segments.csv, in the condition table's names (the last one is this table's own)
 #: Columns the line run adds after the asset export's (:data:`track_twin.assets.conditions.
@@ -235,8 +236,22 @@ def write_segments_csv(path: str | Path, rows: list[dict]) -> Path:
     return assets_writers.write_segments_csv(rows, path, extra=LINE_COLUMNS)
 
 
-def line_figure(rows: list[dict], path: str | Path, title: str = "") -> Path:
-    """SD of D1 per segment and cycles to the intervention limit along the km."""
+def line_traffic(results: dict[int, dict]) -> tuple[float, str] | None:
+    """``(axles per day, start date)`` shared by every finished section, else None (no dates)."""
+    pairs = {(float(r["traffic_rate"]), str(r["start_date"])) for r in results.values()}
+    if len(pairs) != 1:
+        return None
+    rate, start = pairs.pop()
+    return (rate, start) if start and np.isfinite(rate) else None
+
+
+def line_figure(rows: list[dict], path: str | Path, title: str = "",
+                traffic: tuple[float, str] | None = None) -> Path:
+    """SD of D1 per segment and cycles to the intervention limit along the km.
+
+    With ``traffic`` (axles per day, ISO start date; :func:`line_traffic`) the lower panel has
+    a second axis giving the date at which each cycle count is reached.
+    """
     from .figures import new_figure, save
 
     fig = new_figure((9.0, 5.5))
@@ -254,4 +269,15 @@ def line_figure(rows: list[dict], path: str | Path, title: str = "") -> Path:
     ax2.set_ylabel("load cycles to IL")
     ax2.set_xlabel("chainage (km)")
     ax2.legend(loc="best")
+    if traffic is not None:
+        import matplotlib.dates as mdates
+
+        rate, start = traffic
+        day0 = mdates.date2num(_dt.date.fromisoformat(start))
+        right = ax2.secondary_yaxis("right", functions=(lambda c: day0 + np.asarray(c) / rate,
+                                                        lambda d: (np.asarray(d) - day0) * rate))
+        locator = mdates.AutoDateLocator()
+        right.yaxis.set_major_locator(locator)
+        right.yaxis.set_major_formatter(mdates.DateFormatter("%Y-%m-%d"))
+        right.set_ylabel(f"date of IL\n({rate:g} axles/day)")
     return save(fig, path)

@@ -70,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("give a command: track-twin line predict ...")
     from ...scenario.executors import make_executor
     from ...scenario.line import DEFAULT_OVERLAP_M, DEFAULT_TAIL_M, load_line, sections_from_profile
-    from ...scenario.line_run import line_figure, run_line, segment_rows, write_segments_csv
+    from ...scenario.line_run import line_figure, line_traffic, run_line, segment_rows, write_segments_csv
 
     if (args.line is None) == (args.profile is None):
         raise InputError("give a line config LINE.yaml or --profile PROFILE.csv (one of them)")
@@ -103,7 +103,8 @@ def run(args: argparse.Namespace) -> int:
         return 130
     rows = segment_rows(line, lr.results)
     seg = write_segments_csv(out / "segments.csv", rows)
-    fig = line_figure(rows, out / "line.png", f"{line.name}: SD of D1 and cycles to IL") if rows else None
+    fig = (line_figure(rows, out / "line.png", f"{line.name}: SD of D1 and cycles to IL",
+                       traffic=line_traffic(lr.results)) if rows else None)
     wall = time.perf_counter() - t0
     failed = [{"section": s.index, "km_from": s.keep_from_m / 1000, "km_to": s.keep_to_m / 1000,
                "reason": lr.failed[s.index]} for s in line.sections if s.index in lr.failed]
