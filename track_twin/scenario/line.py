@@ -10,7 +10,7 @@ as a list of **sections**, each one an ordinary prediction
   :func:`track_twin.field.section.measured_section`), so that the window's ends lie outside what
   is kept.  The two are not alike: the response is causal, so the **lead-in** ``overlap_m``
   must outlast the wake of the vehicle's start (its slowest mode, which decays over
-  :func:`wake_length_m`, about 42 m for the default vehicle at 100 m/s), while the **tail**
+  :func:`wake_length_m`, 46 m for the default vehicle at 100 m/s), while the **tail**
   ``tail_m`` needs only the vehicle's wheel span and the rail's bending reach (a few
   characteristic lengths, under 1 m each);
 * every section runs to the same load-cycle count, ``prediction.n_max``, on the same fixed
