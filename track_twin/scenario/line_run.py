@@ -256,8 +256,11 @@ def line_figure(rows: list[dict], path: str | Path, title: str = "",
 
     fig = new_figure((9.0, 5.5))
     ax1, ax2 = fig.subplots(2, 1, sharex=True)
-    mid = [0.5 * (r["km_from"] + r["km_to"]) for r in rows]
-    width = [0.9 * (r["km_to"] - r["km_from"]) for r in rows]
+    # each bar over what the line covers of its segment (a line's end segments are partial)
+    lo = [r.get("covered_km_from", r["km_from"]) for r in rows]
+    hi = [r.get("covered_km_to", r["km_to"]) for r in rows]
+    mid = [0.5 * (a + b) for a, b in zip(lo, hi)]
+    width = [0.95 * (b - a) for a, b in zip(lo, hi)]
     ax1.bar(mid, [r["sd_d1_mm"] for r in rows], width=width, color="tab:blue")
     ax1.set_ylabel("SD of D1 per segment (mm)")
     ax1.set_title(title or "line: final state")
