@@ -36,7 +36,7 @@ def small_line(tmp_path_factory):
     """4 sections of 40 m kept (10 m margins + 10 m overlap at each end): a 200 m profile."""
     d = tmp_path_factory.mktemp("line")
     prof = _profile(d / "profile.csv", 200.0)
-    return sections_from_profile(str(prof), CFG, section_m=40.0, overlap_m=10.0, seed=5)
+    return sections_from_profile(str(prof), CFG, section_m=40.0, overlap_m=10.0, tail_m=10.0, seed=5)
 
 
 @pytest.fixture(scope="module")
@@ -141,7 +141,7 @@ def _cli(*args, cwd=None):
 
 
 def _line_yaml(path: Path, sections: str, profile: str | None = None) -> Path:
-    head = "line: {name: L1, seed: 1" + (f", profile: {profile}" if profile else "") + "}\n"
+    head = "line: {name: L1, seed: 1, overlap_m: 10, tail_m: 10" + (f", profile: {profile}" if profile else "") + "}\n"
     path.write_text(head + "config: {prediction: {delta_cycles: 5.0e+5, n_max: 1.0e+6}}\nsections:\n" + sections)
     return path
 
@@ -190,3 +190,81 @@ def test_line_config_sections_with_overrides_run_from_the_cli(tmp_path):
     assert (tmp_path / "o" / "segments.csv").exists() and (tmp_path / "o" / "line.png").stat().st_size > 0
     r2 = _cli(str(y), "--out", str(tmp_path / "o"), "--json", "--quiet")
     assert json.loads(r2.stdout)["skipped"] == 2
+
+
+def test_every_section_runs_to_n_max_and_an_adaptive_step_is_refused(small_line, tmp_path):
+    """One stop for the whole line: y_max (here reached in the first block) stops no section, so
+    that all sections end at the same N; an adaptive ΔN (one schedule per section) is refused."""
+    import dataclasses
+
+    tight = {**CFG, "prediction": {**CFG["prediction"], "y_max": 1.0e-5}}
+    spec = dataclasses.replace(small_line.sections[0], config=tight)
+    r = run_section(spec)
+    assert r["cycles"][-1] == 1.0e6 and r["tau_m"].max() > 1.0e-5
+    adaptive = {"prediction": {"adaptive": True}}
+    with pytest.raises(ConfigError, match="adaptive"):
+        sections_from_profile(small_line.sections[0].profile, adaptive, section_m=40.0, overlap_m=10.0)
+    y = _line_yaml(tmp_path / "l.yaml", "  - {from_km: 1.00, to_km: 1.04, prediction: {adaptive: true}}\n")
+    with pytest.raises(ConfigError, match="section 0: `prediction.adaptive` must be false"):
+        load_line(y)
+
+
+def test_a_killed_pool_worker_costs_only_a_retry(small_line, serial_results, tmp_path):
+    """kill -9 a local pool worker while it runs a section: that section is retried on a new
+    worker, the other worker's section goes on, every result is there and unchanged."""
+    with PoolExecutor(2) as ex:
+        killed = []
+
+        def killer():
+            t_end = time.time() + 60
+            while time.time() < t_end and not list((tmp_path / "sections").glob("*.npz")):
+                time.sleep(0.02)
+            while time.time() < t_end and not ex.busy_pids():
+                time.sleep(0.01)
+            pid = ex.busy_pids()[0]
+            os.kill(pid, signal.SIGKILL)
+            killed.append(pid)
+
+        th = threading.Thread(target=killer, daemon=True)
+        th.start()
+        run = run_line(small_line, tmp_path, ex)
+        th.join(5)
+        assert killed and killed[0] not in ex.pids and ex.replaced == 1
+    assert not run.failed and sorted(run.results) == list(range(len(small_line.sections)))
+    # only the killed worker's section (none if it had just finished one when the signal came)
+    assert len(run.retried) <= 1
+    _same(serial_results, run.results)
+
+
+def test_a_pool_worker_that_dies_fails_only_its_own_task():
+    from track_twin.scenario.executors import WorkerLost
+
+    with PoolExecutor(2) as ex:
+        a, b = ex.submit(time.sleep, 30.0), ex.submit(time.sleep, 30.0)
+        t_end = time.time() + 20
+        while len(ex.busy_pids()) < 2 and time.time() < t_end:
+            time.sleep(0.01)
+        victim = ex.busy_pids()[0]
+        t0 = time.perf_counter()
+        os.kill(victim, signal.SIGKILL)
+        done, _ = ex.wait_first([a, b])
+        assert time.perf_counter() - t0 < 10.0
+        (lost,) = done
+        with pytest.raises(WorkerLost, match=f"worker process {victim} died"):
+            lost.result()
+        other = b if lost is a else a
+        assert not other.done()  # the other worker's task goes on
+        assert ex.submit(abs, -3).result(timeout=20) == 3  # on the new worker
+        assert victim not in ex.pids and len(ex.pids) == 2 and ex.replaced == 1
+
+
+def test_the_line_figure_gives_dates_when_the_sections_share_a_traffic(small_line, serial_results, tmp_path):
+    from track_twin.scenario.line_run import line_figure, line_traffic
+
+    rows = segment_rows(small_line, serial_results)
+    assert line_traffic(serial_results) is None  # no traffic rate in the config: cycles only
+    dated = {i: {**r, "traffic_rate": 2.0e4, "start_date": "2026-01-01"} for i, r in serial_results.items()}
+    assert line_traffic(dated) == (2.0e4, "2026-01-01")
+    assert line_traffic({**dated, 0: serial_results[0]}) is None  # not shared: no one date axis
+    path = line_figure(rows, tmp_path / "line.png", traffic=line_traffic(dated))
+    assert path.stat().st_size > 10_000
