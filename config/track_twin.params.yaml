@@ -15,6 +15,7 @@ settlement_accumulator:
     delta_cycles: .nan         # [cycles] ΔN per iteration; NaN = prediction.delta_cycles
     publish_clock: false       # publish /clock = service time (N / traffic rate since N = 0), for use_sim_time
     traffic_rate: .nan         # [axles/day] read-only: NaN = prediction.traffic_rate (the graph's one rate); another value is refused
+    replay_plan: ""            # a replay plan (JSON) for measured traffic (track-twin replay --ros); "" = the config's traffic
     diagnostics_period_s: 1.0  # [s] heartbeat on diagnostics; 0 = none
 train_passage:
   ros__parameters:
@@ -22,6 +23,8 @@ train_passage:
     vehicle_state_samples: 20  # vehicle/state messages per passage (decimated), 0 = none
     wait_subscribers: 0        # publish train/passage once this many subscriptions are matched
     wait_timeout_s: 10.0       # [s] longest such wait
+    measured_traffic: false    # replay: each geometry runs with the train of replay/train; field/sensors predicted
+    chainage_origin_m: 0.0     # [m] replay: chainage of the model's x = 0
     diagnostics_period_s: 1.0  # [s] heartbeat on diagnostics; 0 = none
 track_response:
   ros__parameters:

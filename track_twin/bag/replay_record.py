@@ -36,7 +36,8 @@ from .reader import BagReader
 from .types import message_class
 from .writer import BagWriter
 
-__all__ = ["PREDICTION_TOPICS", "ReplayRecorder", "comparison_array", "passage_statuses", "survey_statuses"]
+__all__ = ["PREDICTION_TOPICS", "ReplayRecorder", "comparison_array", "passage_statuses", "predicted_survey_msg",
+           "survey_statuses"]
 
 PREDICTION_TOPICS = {
     "/replay/geometry": ("track_twin_msgs/msg/TrackGeometry", "transient_local", 1),
@@ -83,6 +84,19 @@ def comparison_array(stats, ns: int, prefix: str = "replay", frame_id: str = "li
                      for k, v in vals.items()]
         arr.status.append(st)
     return arr
+
+
+def predicted_survey_msg(date: str, ns: int, chainage_m, level_m):
+    """The ``TrackSurvey`` of a survey's prediction: the predicted level (m, up) on the model's
+    chainage (m), one rail line (left = right), dated ``date`` (ISO) and stamped ``ns``."""
+    s = message_class(PREDICTION_TOPICS["/replay/survey"][0])()
+    _stamp(s, ns)
+    s.date, s.source, s.step_m = str(date), "track-twin replay: predicted level (one rail line: left = right)", 0.0
+    s.chainage_m = np.asarray(chainage_m, dtype=float).tolist()
+    s.left_level_m = s.right_level_m = np.asarray(level_m, dtype=float).tolist()
+    if len(s.chainage_m) > 1:
+        s.step_m = float(s.chainage_m[1] - s.chainage_m[0])
+    return s
 
 
 class ReplayRecorder:
@@ -134,14 +148,8 @@ class ReplayRecorder:
             self._put("/replay/sensors", sensors_msg(pred, payload["table"]), ns)
             self._put("/replay/comparison", comparison_array(passage_statuses(payload["comparison"]), ns), ns)
         elif kind == "survey":
-            s = message_class(PREDICTION_TOPICS["/replay/survey"][0])()
-            _stamp(s, ns)
             c = payload["comparison"]
-            s.date, s.source, s.step_m = c.date, "track-twin replay: predicted level (one rail line: left = right)", 0.0
-            s.chainage_m = np.asarray(payload["chainage_m"], dtype=float).tolist()
-            s.left_level_m = s.right_level_m = np.asarray(payload["level_m"], dtype=float).tolist()
-            if len(s.chainage_m) > 1:
-                s.step_m = float(s.chainage_m[1] - s.chainage_m[0])
+            s = predicted_survey_msg(c.date, ns, payload["chainage_m"], payload["level_m"])
             self._put("/replay/survey", s, ns)
             self._put("/replay/comparison", comparison_array(survey_statuses(c, payload["offset_m"]), ns), ns)
         else:  # pragma: no cover - the replay emits only the kinds above

@@ -109,11 +109,33 @@ def same_run(node: Any, msg: Any) -> bool:
     return False
 
 
+def truth_of(config_file: str) -> dict | None:
+    """The mapping of ``config_file`` when it is a synthetic run's ``truth.yaml`` (``track-twin
+    field simulate``: keys ``config`` and ``ballast_stiffness``), else None."""
+    if not config_file:
+        return None
+    import yaml
+
+    try:
+        data = yaml.safe_load(open(config_file, encoding="utf-8"))
+    except (OSError, yaml.YAMLError):
+        return None  # load_config says what is wrong with it
+    return data if isinstance(data, dict) and {"config", "ballast_stiffness"} <= set(data) else None
+
+
 def load_setup(config_file: str):
-    """The prediction set-up of a scenario YAML (``""``: all defaults, the paper's case)."""
+    """The prediction set-up of a scenario YAML (``""``: all defaults, the paper's case), or of a
+    synthetic run's ``truth.yaml`` (its config, law and per-sleeper support stiffness, its initial
+    irregularity: :func:`track_twin.scenario.replay.model_from_truth`), so a replay's graph can
+    predict with the truth."""
     from ..scenario.config import load_config
     from ..scenario.prediction import build_prediction
 
+    truth = truth_of(config_file)
+    if truth is not None:
+        from ..scenario.replay import model_from_truth
+
+        return model_from_truth(truth).setup
     return build_prediction(load_config(config_file or None))
 
 

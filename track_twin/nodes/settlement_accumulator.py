@@ -56,6 +56,7 @@ class AccumulatorParams(Config):
     delta_cycles: float | None = param(None, unit="cycles", doc="ΔN per iteration (overrides prediction.delta_cycles)", gt=0.0)
     publish_clock: bool = param(False, unit="-", doc="publish /clock = the section's service time (N / traffic rate since N = 0) and stamp with it; for use_sim_time")
     traffic_rate: float | None = param(None, unit="axles/day", doc="read-only: prediction.traffic_rate of the config (the /clock's rate); a different value is refused", gt=0.0)
+    replay_plan: str = param("", unit="-", doc="measured traffic: a replay plan (JSON); the trains on field/train_events drive the loop (measured_traffic.py); '' = the config's traffic")
 
 
 class SettlementAccumulatorNode(Node):
@@ -103,7 +104,12 @@ class SettlementAccumulatorNode(Node):
         self._pending: dict[int, np.ndarray] = {}
         self._geometry = None
         self._settlement = None
-        if p.autostart:
+        self._measured = None
+        if p.replay_plan:
+            from .measured_traffic import MeasuredTraffic
+
+            self._measured = MeasuredTraffic(self, p.replay_plan)
+        elif p.autostart:
             self.start(0.0)
         else:
             self._report(Level.OK, "waiting for ~/reset to start")
@@ -130,6 +136,8 @@ class SettlementAccumulatorNode(Node):
             self._report(Level.ERROR, f"bad track/response: {exc}")
 
     def _accept(self, msg: Any) -> None:
+        if self._measured is not None:
+            return self._measured.on_response(msg)
         if self.state not in ("running", "stopped"):
             self.get_logger().warning(f"track/response of iteration {msg.iteration} ignored: loop {self.state}")
             return

@@ -44,7 +44,10 @@ def track_scenario(config_file: str) -> Any:
     """The scenario of a config without its profile: track, vehicle, integration."""
     from ..scenario.config import load_config
     from ..scenario.assemble import build_scenario
+    from .common import load_setup, truth_of
 
+    if truth_of(config_file) is not None:  # a synthetic run's truth: its per-sleeper supports
+        return load_setup(config_file).base
     return build_scenario(load_config(config_file or None), smooth=True)
 
 

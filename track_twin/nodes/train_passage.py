@@ -34,6 +34,8 @@ class TrainPassageParams(Config):
     vehicle_state_samples: int = param(20, unit="-", doc="vehicle/state messages per passage (decimated); 0 = none", ge=0, le=100000)
     wait_subscribers: int = param(0, unit="-", doc="publish train/passage once this many subscriptions are matched", ge=0, le=1000)
     wait_timeout_s: float = param(10.0, unit="s", doc="longest wait for wait_subscribers", gt=0.0, le=3600.0)
+    measured_traffic: bool = param(False, unit="-", doc="replay: run each geometry with the train of replay/train (same stamp) and predict the wayside sensors of field/sensors")
+    chainage_origin_m: float = param(0.0, unit="m", doc="replay: chainage of the model's x = 0 (sensors sit at chainage - origin)")
 
 
 class TrainPassageNode(Node):
@@ -53,10 +55,17 @@ class TrainPassageNode(Node):
                                              publisher_qos("track/geometry", qos))
         self._diag = DiagnosticsPublisher(self)
         self.passages = 0
+        self._replay = None
+        if self._params.config.measured_traffic:
+            from .measured_passage import MeasuredPassages
+
+            self._replay = MeasuredPassages(self)
 
     def _on_geometry(self, geo: Any) -> None:
         if geo.no_passage or not same_run(self, geo):
             return
+        if self._replay is not None:
+            return self._replay.on_geometry(geo)
         try:
             level = level_on_grid(geo.x_m, geo.level_m, self.setup.grid_x_m)
             for i in range(len(self.setup.scenarios)):

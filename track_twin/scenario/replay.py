@@ -50,7 +50,8 @@ from ..field.survey import Survey
 from .config import section
 from .prediction import PredictionSetup, build_prediction
 
-__all__ = ["ReplayModel", "ReplayResult", "model_from_config", "model_from_truth", "replay", "survey_offset"]
+__all__ = ["ReplayModel", "ReplayResult", "block_traffic", "model_from_config", "model_from_truth", "passage_train",
+           "replay", "replay_blocks", "replay_plan", "survey_offset", "survey_times"]
 
 #: Required topics of a measured bag for a replay.
 REQUIRED_TOPICS = ("/field/survey", "/field/train_events")
@@ -163,6 +164,84 @@ def _blocks(events, bounds: list[dt.datetime], increments: int) -> list[tuple[in
     return out
 
 
+def survey_times(surveys) -> list[dt.datetime]:
+    """The replay time of each survey: its date at 00:00 UTC (``surveys`` in date order)."""
+    return [dt.datetime(s.date.year, s.date.month, s.date.day, tzinfo=dt.timezone.utc) for s in surveys]
+
+
+def replay_blocks(events, times: list[dt.datetime], increments: int) -> list[tuple[int, int]]:
+    """The blocks of a replay: index ranges ``[a, b)`` into ``events`` (time order).
+
+    The trains between two consecutive survey ``times`` (and before the first, and after the
+    last survey to the last train) are split into ``increments`` blocks of (nearly) equal train
+    count: the grouping of the one-process replay and of the graph's accumulator
+    (:mod:`track_twin.nodes.measured_traffic`), one implementation.
+    """
+    t_end = events[-1].time + dt.timedelta(seconds=1)
+    bounds = sorted(set([min(times[0], events[0].time), *times, max(t_end, times[-1])]))
+    return _blocks(events, bounds, int(increments))
+
+
+def block_traffic(events, a: int, b: int, vehicle_axle_load_n: float) -> tuple[int, float, float, float]:
+    """What block ``[a, b)`` of ``events`` runs: ``(cycles, speed_m_s, axle_load_n, load_ratio)``
+    — its axles (one axle passage = one load cycle), its mean measured speed, its mean static
+    axle load and that load over the twin vehicle's (the deflection's linear scale)."""
+    cyc = int(sum(events[i].n_axles for i in range(a, b)))
+    speed = float(np.mean([events[i].speed_m_s for i in range(a, b)]))
+    load = float(np.mean([np.mean(events[i].static_axle_load_n) for i in range(a, b)]))
+    return cyc, speed, load, load / float(vehicle_axle_load_n)
+
+
+def passage_train(event_times_s: np.ndarray, start: dt.datetime) -> tuple[int, str]:
+    """Index of the train of a recorded wayside passage starting at ``start``: the first train at
+    or after it, or the one before when that is nearer and the first is over 60 s away; and a note
+    ('' if none) when no train is within 60 s."""
+    ts = np.asarray(event_times_s, dtype=float)
+    t = start.timestamp()
+    i = min(int(np.searchsorted(ts, t, side="left")), ts.size - 1)
+    if abs(ts[i] - t) > 60.0:
+        j = max(i - 1, 0)
+        i = j if abs(ts[j] - t) < abs(ts[i] - t) else i
+        return i, "no train within 60 s; the nearest train is used"
+    return i, ""
+
+
+def replay_plan(run, *, increments: int = 3) -> dict:
+    """The plan of a measured run's replay through the ROS graph (JSON-able, SI, stamps in ns).
+
+    What the graph's accumulator needs to group the measured trains as :func:`replay` does
+    (:func:`replay_blocks`), without seeing the whole run first: per block its first train's stamp
+    and its train count (the accumulator counts the axles of the trains it receives), the surveys
+    (date, stamp) and per recorded wayside passage its stamp, its train (:func:`passage_train`)
+    and its block.  ``origin_m`` is the model's x = 0 (the first survey's first chainage).
+    """
+    from ..bag.measured import _ns
+
+    if not run.surveys:
+        raise InputError("the measured run has no survey: the twin's section and geometry come from the surveys")
+    if len(run.events) == 0:
+        raise InputError("the measured run has no train events: nothing drives the traffic")
+    surveys = sorted(run.surveys, key=lambda s: s.date)
+    times = survey_times(surveys)
+    events = run.events.events
+    ranges = replay_blocks(events, times, increments)
+    ev_ts = np.array([e.time.timestamp() for e in events])
+    t_end = events[-1].time + dt.timedelta(seconds=1)
+    passages = []
+    for p in (run.sensors.passages if run.sensors is not None else ()):
+        k = next((k for k, (a, b) in enumerate(ranges) if p.start < (events[b].time if b < len(events) else t_end)), None)
+        if k is None:
+            continue  # after the last train: not compared (the engine says so in its notes)
+        i, _ = passage_train(ev_ts, p.start)
+        passages.append({"index": int(p.index), "ns": _ns(p.start), "train": int(i), "block": int(k)})
+    return {
+        "origin_m": float(surveys[0].start_m),
+        "blocks": [{"first_ns": _ns(events[a].time), "first": int(a), "n_trains": int(b - a)} for a, b in ranges],
+        "surveys": [{"date": s.date.isoformat(), "ns": _ns(t)} for s, t in zip(surveys, times)],
+        "passages": passages,
+    }
+
+
 def _survey_level(survey: Survey, offset_m: float, origin_m: float, grid: np.ndarray, rail: str,
                   band_m) -> np.ndarray:
     """A survey's level on the model grid, band-passed (the assimilated geometry)."""
@@ -230,7 +309,7 @@ def replay(
     if len(run.events) == 0:
         raise InputError("the measured run has no train events: nothing drives the traffic")
     surveys = sorted(run.surveys, key=lambda s: s.date)
-    times = [dt.datetime(s.date.year, s.date.month, s.date.day, tzinfo=dt.timezone.utc) for s in surveys]
+    times = survey_times(surveys)
     ref = surveys[0]
     origin = float(ref.start_m)
     setup, grid = model.setup, model.grid_x_m
@@ -253,8 +332,7 @@ def replay(
                          "the sensor alignment (lag) absorbs the difference")
     events = run.events.events
     t_end = events[-1].time + dt.timedelta(seconds=1)
-    bounds = sorted(set([min(times[0], events[0].time), *times, max(t_end, times[-1])]))
-    ranges = _blocks(events, bounds, int(increments))
+    ranges = replay_blocks(events, times, increments)
     ev_ts = np.array([e.time.timestamp() for e in events])
     axles = np.array([e.n_axles for e in events], dtype=np.int64)
     cum_axles = np.concatenate([[0], np.cumsum(axles)])
@@ -308,12 +386,9 @@ def replay(
             survey_i += 1
 
     def do_passage(p, block: Block, d_block: np.ndarray, tau_start: np.ndarray) -> None:
-        i = int(np.searchsorted(ev_ts, p.start.timestamp(), side="left"))
-        i = min(i, len(events) - 1)
-        if abs(events[i].time.timestamp() - p.start.timestamp()) > 60.0:
-            j = max(i - 1, 0)
-            i = j if abs(events[j].time.timestamp() - p.start.timestamp()) < abs(events[i].time.timestamp() - p.start.timestamp()) else i
-            res.notes.append(f"sensor passage {p.index}: no train within 60 s; the nearest train ({events[i].time.isoformat()}) is used")
+        i, note = passage_train(ev_ts, p.start)
+        if note:
+            res.notes.append(f"sensor passage {p.index}: {note} ({events[i].time.isoformat()})")
         ev = events[i]
         before = float(cum_axles[i] - cum_axles[p_block_first[block.index]])
         tau_t = tau_start + law.settle(d_block, before) if before > 0 else tau_start
@@ -333,10 +408,7 @@ def replay(
         t_a = events[a].time
         do_surveys(t_a, tau)  # surveys on or before this block's first train
         p_block_first[k] = a
-        cyc = int(cum_axles[b] - cum_axles[a])
-        speed = float(np.mean([events[i].speed_m_s for i in range(a, b)]))
-        load = float(np.mean([np.mean(events[i].static_axle_load_n) for i in range(a, b)]))
-        ratio = load / model.vehicle_axle_load_n
+        cyc, speed, load, ratio = block_traffic(events, a, b, model.vehicle_axle_load_n)
         if abs(ratio - 1.0) > 0.2 and not any("axle load" in n for n in res.notes):
             res.notes.append(f"measured axle load {load / 1e3:.1f} kN is {ratio:.2f} x the twin vehicle's: "
                              "deflections scaled linearly")

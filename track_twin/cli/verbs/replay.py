@@ -46,6 +46,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="then play the measured run and the predictions through the ROS graph: players, "
                         "comparison node (residuals live on /replay/residuals), recorder into DIR/bag; the "
                         "engine's own bag goes to DIR/predictions")
+    parser.add_argument("--namespace", metavar="NS", default=None,
+                        help="with --ros: run the graph under this ROS namespace (its nodes and the measured "
+                        "topics, e.g. /section_98 -> /section_98/field/survey)")
     parser.add_argument("--rate", type=float, default=None, metavar="R",
                         help="with --ros: speed factor on the measured time (default: the run in "
                         f"{ROS_PLAY_S:g} s of playback, longer to stay under {ROS_MAX_MSG_S:g} messages/s)")
@@ -92,8 +95,18 @@ def run(args: argparse.Namespace) -> int:
     check_output_dir(str(out), flag="--out")
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise InputError(f"--out {out} already exists and is not empty")
-    if not args.ros and (args.rate is not None or args.live):
-        raise InputError("--rate and --live need --ros (the one-process replay has no graph to play or watch)")
+    if not args.ros and (args.rate is not None or args.live or args.namespace is not None):
+        raise InputError("--rate, --live and --namespace need --ros (the one-process replay has no graph to play or watch)")
+    if args.ros and args.assimilate:
+        raise InputError("--assimilate with --ros is not available: the graph's accumulator does not reset its "
+                         "geometry to the surveys (replay without --ros assimilates)")
+    if args.namespace is not None:
+        from ...ros_env import normalize_namespace
+
+        try:
+            args.namespace = normalize_namespace(args.namespace)
+        except ValueError as e:
+            raise InputError(f"--namespace: {e}") from None
     if args.rate is not None and not (args.rate > 0 and args.rate < 1e9):
         raise InputError(f"--rate must be > 0 and < 1e9, got {args.rate:g}")
     live = {}
@@ -166,8 +179,11 @@ def run(args: argparse.Namespace) -> int:
     if graph is not None:
         lines.append(f"  graph bag:   {out / 'bag'}/ ({sum(graph['topics'].values())} messages: " + ", ".join(
             f"{v} on {k}" for k, v in sorted(graph["topics"].items())) + f"); played at rate {graph['rate']:g} "
-            f"in {graph['timings'].get('loop_s', 0.0):.1f} s; residuals of the graph = the engine's: "
-            f"{'yes' if graph['residuals_match'] else 'NO'}")
+            f"in {graph['timings'].get('loop_s', 0.0):.1f} s")
+        diffs = graph["prediction_differences"]
+        lines.append("  graph = engine: predictions " + (", ".join(f"{k} {v:.1e}" for k, v in sorted(diffs.items()))
+                     or "none to compare") + f" (relative; tolerance {PREDICTION_RTOL:g}): "
+                     f"{'yes' if graph['predictions_match'] else 'NO'}; residuals {'yes' if graph['residuals_match'] else 'NO'}")
         lines += [f"  graph note: {n}" for n in graph["notes"]]
     lines.append(f"  report:    {out / 'replay.json'}" + (f"; figures {', '.join(figures)}" if figures else ""))
     lines.append(f"  wall time: {wall:.1f} s (reading the bag {t_read:.1f} s)")
@@ -183,6 +199,8 @@ def _run_graph(args, bag: Path, engine_bag: Path, out: Path, measured, live: dic
     from ...nodes.replay_launcher import ReplayGraphLauncher
     from ...ros_env import ros_env
 
+    from ...scenario.replay import replay_plan
+
     with BagReader(bag) as r:
         span_s = max((r.end_ns - r.start_ns) / 1e9, 1e-3)
         n_msgs = sum(t.message_count for t in r.topics.values())
@@ -192,9 +210,13 @@ def _run_graph(args, bag: Path, engine_bag: Path, out: Path, measured, live: dic
         notes.append(f"{n_msgs * rate / span_s:,.0f} messages/s at rate {rate:g}: above ~{ROS_MAX_MSG_S:,.0f} the "
                      "recorder may miss train events")
     live_args = {n: cmd + ["-p", "all_topics:=true"] for n, cmd in live.items()}
-    launcher = ReplayGraphLauncher(bag, engine_bag, rate, str(Path(args.config).resolve()) if args.config else None,
+    # the nodes predict with the engine's model: the config, or the truth file itself
+    model_file = args.truth or args.config
+    launcher = ReplayGraphLauncher(bag, replay_plan(measured, increments=args.increments), out / "replay_plan.json",
+                                   rate, str(Path(model_file).resolve()) if model_file else None,
                                    out / "bag", out / "logs", ros_env(), extra_children=live_args,
                                    extra_waits={n: ("replay/residuals",) for n in live_args},
+                                   namespace=args.namespace or "/",
                                    timeout_s=max(60.0, 3.0 * span_s / rate + 30.0))
     if live:
         from ...live.launch import live_urls
@@ -202,15 +224,19 @@ def _run_graph(args, bag: Path, engine_bag: Path, out: Path, measured, live: dic
         launcher.say(live_urls(args))
     outcome = launcher.run()
     info = {"code": outcome.code, "reason": outcome.reason, "rate": rate, "run_id": outcome.run_id,
-            "timings": outcome.timings, "notes": notes, "topics": {}, "residuals_match": False}
+            "namespace": outcome.namespace, "timings": outcome.timings, "notes": notes, "topics": {},
+            "residuals_match": False, "predictions_match": False, "prediction_differences": {}}
     bag_out = out / "bag" if (out / "bag" / "metadata.yaml").is_file() else outcome.recovered
     if bag_out is not None and Path(bag_out).exists():
         with BagReader(bag_out) as r:
             info["topics"] = {n: t.message_count for n, t in r.topics.items()}
-        info["residuals_match"] = residuals_match(engine_bag, bag_out)
+        info["residuals_match"] = residuals_match(engine_bag, bag_out, ns=launcher.resolve(""))
+        info["prediction_differences"] = prediction_differences(engine_bag, bag_out, ns=launcher.resolve(""))
+        info["predictions_match"] = bool(info["prediction_differences"]) and all(
+            v <= PREDICTION_RTOL for v in info["prediction_differences"].values())
         with BagReader(bag) as r:
             for n, t in r.topics.items():
-                got = info["topics"].get(n, 0)
+                got = info["topics"].get(launcher.resolve(n), 0)
                 if got != t.message_count:
                     notes.append(f"{n}: {got:,} of the {t.message_count:,} measured messages recorded")
     if outcome.code != 0:
@@ -219,10 +245,16 @@ def _run_graph(args, bag: Path, engine_bag: Path, out: Path, measured, live: dic
     return info
 
 
-def residuals_match(engine_bag, graph_bag, rtol: float = 1e-12) -> bool:
-    """Whether every residual the graph recorded (``/replay/residuals``) equals the engine's of
-    the same passage or survey (``/replay/comparison``) within ``rtol`` (the same arrays through
-    the same functions: they agree to the last bit; the tolerance only spares the text form)."""
+#: Largest relative difference between the graph's predictions and the engine's (module
+#: docstring of :func:`prediction_differences`).
+PREDICTION_RTOL = 1e-9
+
+
+def residuals_match(engine_bag, graph_bag, rtol: float = PREDICTION_RTOL, ns: str = "/") -> bool:
+    """Whether every residual the graph recorded (``NS/replay/residuals``) equals the engine's of
+    the same passage or survey (``/replay/comparison``) within ``rtol`` of the larger of the two
+    values and of the passage's or survey's measured peak (a peak error is a difference of two
+    near-equal peaks: its own size is no scale for the predictions' agreement)."""
     from ...bag.reader import BagReader
 
     def table(path, topic):
@@ -235,7 +267,8 @@ def residuals_match(engine_bag, graph_bag, rtol: float = 1e-12) -> bool:
                     out[st.name.partition(": ")[2]] = {kv.key: kv.value for kv in st.values}
         return out
 
-    engine, graph = table(engine_bag, "/replay/comparison"), table(graph_bag, "/replay/residuals")
+    engine = table(engine_bag, "/replay/comparison")
+    graph = table(graph_bag, ns.rstrip("/") + "/replay/residuals")
     if not graph or set(graph) - set(engine):
         return False
     for name, vals in graph.items():
@@ -249,9 +282,58 @@ def residuals_match(engine_bag, graph_bag, rtol: float = 1e-12) -> bool:
                 if v != ref[k]:
                     return False
                 continue
-            if not (a == b or abs(a - b) <= rtol * max(abs(a), abs(b))):
+            scale = max(abs(a), abs(b), *(abs(float(ref[q])) for q in ("peak_measured", "d1_max_measured_m") if q in ref))
+            if not (a == b or abs(a - b) <= rtol * scale):
                 return False
     return True
+
+
+def prediction_differences(engine_bag, graph_bag, ns: str = "/") -> dict[str, float]:
+    """Largest relative difference of the graph's predictions from the engine's, per kind:
+    ``sensors`` (each passage's predicted signals, over its largest magnitude), ``survey`` (the
+    predicted level at each survey, over its largest magnitude) and ``settlement`` (the
+    settlement at each block's start, ``track/geometry`` against ``/replay/geometry``, over the
+    largest settlement).  Both run the same functions on the same numbers; the graph's
+    deflections come through the track's response to the passage's contact forces, ~1e-15
+    relative of the coupled passage's, which the power law and the blocks carry to ~1e-14:
+    :data:`PREDICTION_RTOL` (1e-9) leaves room for the platform and nothing else.  A kind
+    missing from either bag, or of another count, is absent from the result."""
+    import numpy as np
+
+    from ...bag.reader import BagReader
+
+    p = ns.rstrip("/")
+
+    def msgs(path, topic, key):
+        with BagReader(path) as r:
+            if topic not in r.topics:
+                return {}
+            return {key(m): m for m in (x.decode() for x in r.messages([topic]))}
+
+    def stamp(m):
+        return m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
+
+    def rel(a, b):
+        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        if a.shape != b.shape:
+            return float("inf")
+        scale = float(np.max(np.abs(b))) if b.size else 0.0
+        return float(np.max(np.abs(a - b)) / scale) if scale > 0 else float(np.max(np.abs(a - b), initial=0.0))
+
+    out = {}
+    e, g = msgs(engine_bag, "/replay/sensors", stamp), msgs(graph_bag, f"{p}/replay/sensors", stamp)
+    if e and set(e) == set(g):
+        out["sensors"] = max(rel(g[k].samples, e[k].samples) for k in e)
+    e, g = msgs(engine_bag, "/replay/survey", lambda m: m.date), msgs(graph_bag, f"{p}/replay/survey", lambda m: m.date)
+    if e and set(e) == set(g):
+        out["survey"] = max(rel(g[k].left_level_m, e[k].left_level_m) for k in e)
+    e = msgs(engine_bag, "/replay/geometry", lambda m: m.iteration)
+    g = {k: m for k, m in msgs(graph_bag, f"{p}/track/geometry", lambda m: m.iteration).items() if k in e}
+    if e and set(e) == set(g):
+        tau = max(float(np.max(np.abs(m.settlement_m))) for m in e.values()) or 1.0
+        out["settlement"] = max(float(np.max(np.abs(np.asarray(g[k].settlement_m) - np.asarray(e[k].settlement_m))))
+                                for k in e) / tau
+    return out
 
 
 def _fmt(s) -> str:
