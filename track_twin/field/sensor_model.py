@@ -1,7 +1,8 @@
 r"""What a wayside sensor reads during a train passage, from the twin's passage of one axle.
 
 The twin's vehicle model (one axle, the paper's 1/4 bogie) runs a passage over a rail level at
-the train's speed; the sleeper displacement history at every sensor's sleeper is recorded.  The
+the train's speed; the displacement histories of every sensor's sleeper and of the rail above it
+(its rail seat) are recorded (the passage's monitored points).  The
 train's signal is that single-axle response superposed once per axle, each delayed by the
 axle's distance behind the leading axle over the speed:
 
@@ -9,8 +10,16 @@ axle's distance behind the leading axle over the speed:
 
 exact for the linear track given the axle forces; it neglects how the axles of one train
 interact through the vehicle and through each other's rail deflection (they are 2.5 m and more
-apart, three characteristic lengths of the rail on its supports).  The sleeper acceleration is
-the second central difference of that displacement at the passage's time step.  Each sample at
+apart, three characteristic lengths of the rail on its supports).  Per quantity:
+
+* ``sleeper_displacement`` :math:`u_s` and ``rail_displacement`` :math:`w` (the rail above the
+  sleeper), m, down;
+* ``acceleration``: the sleeper's, the second central difference of :math:`u_s` at the
+  passage's time step, m/s², down;
+* ``rail_seat_load``: the pad's force :math:`k_p (w - u_s) + c_p (\dot w - \dot u_s)`, N,
+  compression positive (:meth:`track_twin.core.track.Track.rail_seat_load`; the velocities by
+  central differences of the superposed displacements: linear, so the train's load is the
+  superposition of each axle's).  Each sample at
 ``sample_rate_hz`` is the mean of the response over its sample period (an integrating
 acquisition, also its anti-alias filter), so the rate must divide the passage's step rate.
 
@@ -29,8 +38,9 @@ from ..core.errors import InputError
 
 __all__ = ["PREDICTED_QUANTITIES", "sensor_response", "train_signal"]
 
-#: The quantities the single-axle passage can predict (it records sleeper displacements).
-PREDICTED_QUANTITIES = ("sleeper_displacement", "acceleration")
+#: The quantities the single-axle passage can predict: every quantity of a sensor table
+#: (:data:`track_twin.field.sensors.QUANTITIES`).
+PREDICTED_QUANTITIES = ("sleeper_displacement", "rail_displacement", "rail_seat_load", "acceleration")
 
 
 def train_signal(single: np.ndarray, dt_s: float, speed_m_s: float, axle_position_m) -> np.ndarray:
@@ -78,14 +88,14 @@ def sensor_response(
     Returns
     -------
     ndarray (n_sensors, n)
-        Sleeper displacement (m, down) or acceleration (m/s², down) per sensor.
+        Per sensor: sleeper or rail displacement (m, down), rail-seat load (N, compression
+        positive) or sleeper acceleration (m/s², down).
     """
     quantities = list(quantities)
     bad = [q for q in quantities if q not in PREDICTED_QUANTITIES]
     if bad:
         raise InputError(
-            f"the twin cannot predict {bad[0]} sensors (its passage records sleeper displacements: "
-            f"{', '.join(PREDICTED_QUANTITIES)})"
+            f"the twin cannot predict {bad[0]} sensors (it predicts {', '.join(PREDICTED_QUANTITIES)})"
         )
     dt_s = scenario.integration.dt_s
     decim_f = 1.0 / (sample_rate_hz * dt_s)
@@ -106,11 +116,21 @@ def sensor_response(
     track = scn.track
     cols = [sleepers.index(int(np.argmin(np.abs(track.sleeper_x_m - x)))) for x in xs]
     sig = train_signal(res.monitor_deflection_m[:, cols], res.dt_s, speed_m_s, axle_position_m)
-    sig = sig[: sig.shape[0] - sig.shape[0] % decim]  # whole sample periods only
+    keep = sig.shape[0] - sig.shape[0] % decim  # whole sample periods only
+    sig = sig[:keep]
+    rail = None
+    if any(q in ("rail_displacement", "rail_seat_load") for q in quantities):
+        rail = train_signal(res.monitor_rail_deflection_m[:, cols], res.dt_s, speed_m_s, axle_position_m)[:keep]
+    cfg = track.config
     fine = np.empty_like(sig)
     for j, q in enumerate(quantities):
         if q == "sleeper_displacement":
             fine[:, j] = sig[:, j]
+        elif q == "rail_displacement":
+            fine[:, j] = rail[:, j]
+        elif q == "rail_seat_load":
+            pad = rail[:, j] - sig[:, j]  # the pad's compression, m
+            fine[:, j] = cfg.pad_stiffness_n_per_m * pad + cfg.pad_damping_ns_per_m * np.gradient(pad, res.dt_s)
         else:
             a = np.zeros(sig.shape[0])
             a[1:-1] = (sig[2:, j] - 2.0 * sig[1:-1, j] + sig[:-2, j]) / res.dt_s**2

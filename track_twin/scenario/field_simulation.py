@@ -71,6 +71,9 @@ __all__ = [
     "write_run_csvs",
 ]
 
+#: The ``noise`` key (truth.yaml) of each sensor quantity's sigma, SI.
+NOISE_KEYS = {"sleeper_displacement": "sleeper_displacement_m", "acceleration": "acceleration_m_s2",
+              "rail_displacement": "rail_displacement_m", "rail_seat_load": "rail_seat_load_n"}
 #: Chainage of the model's x = 0 (km 98.000).
 CHAINAGE_ORIGIN_M = 98_000.0
 #: The S103 (ICE 3) axle layout of the ``ice3`` preset's 8-car train: distance of each axle
@@ -146,6 +149,10 @@ class SimulationSettings:
         Train speeds, uniform in the band, km/h.
     increments : int
         Blocks of ΔN (one passage each) between two surveys.
+    rail_sensors : bool
+        Also record the rail above the weak sleeper (``R01``, rail displacement) and the rail-seat
+        load there and at the first other displacement sensor's sleeper (``P01``, ``P02``), with
+        their own noise (after the other sensors: the rest of the run is drawn as without them).
     start : datetime
         Day 0 (UTC midnight); the surveys are taken at midnight, trains run 06:00-23:00.
     """
@@ -156,6 +163,7 @@ class SimulationSettings:
     speed_band_kmh: tuple[float, float] = (290.0, 310.0)
     increments: int = 3
     start: dt.datetime = dt.datetime(2026, 1, 5, tzinfo=dt.timezone.utc)
+    rail_sensors: bool = False
 
     def __post_init__(self) -> None:
         if int(self.seed) < 0:
@@ -239,8 +247,10 @@ def simulate_run(settings: SimulationSettings | None = None, progress=None) -> S
     # independent streams for the truth, the traffic, the sensor noise and the surveys: a shorter
     # run of the same seed draws the same truth, the same first days of trains, the same first
     # recorded passage and the same first survey
-    rng, rng_traffic, rng_sensor, rng_survey = (
-        np.random.default_rng(q) for q in np.random.SeedSequence(int(s.seed)).spawn(4)
+    # (a fifth stream, the rail sensors' noise: SeedSequence children are by index, so the four
+    # first are those of a run without it)
+    rng, rng_traffic, rng_sensor, rng_survey, rng_rail = (
+        np.random.default_rng(q) for q in np.random.SeedSequence(int(s.seed)).spawn(5)
     )
     # -- the hidden truth ------------------------------------------------------------------
     alpha_mm = float(math.exp(rng.uniform(*np.log(ALPHA_MM_RANGE))))
@@ -261,8 +271,14 @@ def simulate_run(settings: SimulationSettings | None = None, progress=None) -> S
     sensors = [Sensor(f"D{k + 1:02d}", CHAINAGE_ORIGIN_M + x_sl[j], "sleeper_displacement", "mm")
                for k, j in enumerate(disp_sleepers)]
     sensors.append(Sensor("A01", CHAINAGE_ORIGIN_M + x_sl[weak], "acceleration", "m/s^2"))
-    table = SensorTable(tuple(sensors))
     noise = {"survey_level_m": 0.15e-3, "sleeper_displacement_m": 8.0e-6, "acceleration_m_s2": 0.4}
+    if s.rail_sensors:
+        other = next(j for j in disp_sleepers if j != weak)
+        sensors += [Sensor("R01", CHAINAGE_ORIGIN_M + x_sl[weak], "rail_displacement", "mm"),
+                    Sensor("P01", CHAINAGE_ORIGIN_M + x_sl[weak], "rail_seat_load", "kN"),
+                    Sensor("P02", CHAINAGE_ORIGIN_M + x_sl[other], "rail_seat_load", "kN")]
+        noise.update({"rail_displacement_m": 8.0e-6, "rail_seat_load_n": 0.5e3})
+    table = SensorTable(tuple(sensors))
     offsets = [0.0] + [float(np.round(rng.uniform(-2.0, 2.0), 3)) for _ in range(3)]
 
     config = _truth_config(s.seed, alpha_mm, beta, band_mid, list(x_sl[disp_sleepers]))
@@ -324,14 +340,17 @@ def simulate_run(settings: SimulationSettings | None = None, progress=None) -> S
         taus.append(tau.copy())
     sensor_x = [s_.chainage_m - CHAINAGE_ORIGIN_M for s_ in table.sensors]
     sensor_q = [s_.quantity for s_ in table.sensors]
-    sigma = np.array([noise["sleeper_displacement_m"] if q == "sleeper_displacement" else noise["acceleration_m_s2"]
-                      for q in sensor_q])
+    sigma = np.array([noise[NOISE_KEYS[q]] for q in sensor_q])
     for k in chosen_blocks:
         i = blocks[k][0]
         ev = events.events[i]
         clean = sensor_response(base, level_of(tau_at_block[k]), ev.speed_m_s, ev.axle_position_m, sensor_x,
                                 sensor_q, SENSOR_RATE_HZ)
-        noisy = clean + sigma[:, None] * rng_sensor.standard_normal(clean.shape)
+        noisy = clean.copy()
+        n0 = 5  # the first five sensors' noise first: the same draws with or without rail sensors
+        noisy[:n0] += sigma[:n0, None] * rng_sensor.standard_normal(clean[:n0].shape)
+        if clean.shape[0] > n0:
+            noisy[n0:] += sigma[n0:, None] * rng_rail.standard_normal(clean[n0:].shape)
         passages.append(SensorPassage(len(passages), ev.time, SENSOR_RATE_HZ, noisy))
         sensor_events.append(i)
         done += 1

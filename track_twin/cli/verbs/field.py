@@ -32,6 +32,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                      help="train speeds, uniform in this band (km/h; default 290 310)")
     sim.add_argument("--increments", type=int, default=3,
                      help="blocks of cycles, one passage each, between two surveys (default 3)")
+    sim.add_argument("--rail-sensors", action="store_true",
+                     help="also record rail displacement (R01) and rail-seat load (P01, P02) sensors")
     add_json(sim)
 
 
@@ -45,7 +47,8 @@ def _simulate(args: argparse.Namespace) -> int:
         raise InputError(f"--out {out} already exists and is not empty")
     check_output_dir(args.out, flag="--out")  # writable, before the simulation runs
     settings = SimulationSettings(seed=args.seed, days=args.days, trains_per_day=args.trains_per_day,
-                                  speed_band_kmh=tuple(args.speed_band_kmh), increments=args.increments)
+                                  speed_band_kmh=tuple(args.speed_band_kmh), increments=args.increments,
+                                  rail_sensors=args.rail_sensors)
     t0 = time.perf_counter()
     prog = Progress(3 * settings.increments + 4, "field simulate: passages", enabled=not args.json)
     run = simulate_run(settings, progress=lambda done, total, note: prog.update(done, note))
@@ -53,7 +56,8 @@ def _simulate(args: argparse.Namespace) -> int:
     files = write_run_csvs(run, out / "csv")
     command = (f"track-twin field simulate --out {shlex.quote(str(out))} --seed {settings.seed} --days {settings.days} "
                f"--trains-per-day {settings.trains_per_day} --speed-band-kmh {settings.speed_band_kmh[0]:g} "
-               f"{settings.speed_band_kmh[1]:g} --increments {settings.increments}")
+               f"{settings.speed_band_kmh[1]:g} --increments {settings.increments}"
+               + (" --rail-sensors" if settings.rail_sensors else ""))
     truth = {"command": command, **run.truth}
     (out / "truth.yaml").write_text(
         "# The hidden truth of a synthetic measured run (SI units unless a key says otherwise).\n"

@@ -139,7 +139,12 @@ def prepare(
         Fpresc=Fpresc, CH=float(CH),
         alpha=alpha, beta=beta, gamma=gamma, dt=dt,
         tol=integration.newton_tolerance_n, maxit=integration.newton_max_iterations,
-        mon_dof=track.sleeper_dof[mon_sleepers].astype(np.int32),
+        # the monitored sleepers' DOFs, then the rail's vertical DOF above each (its rail seat):
+        # the histories a wayside sensor reads (sleeper and rail displacement, pad load)
+        # (a rail DOF fixed by a pinned end is recorded as its sleeper's and zeroed by the run)
+        mon_dof=np.concatenate([track.sleeper_dof[mon_sleepers], np.where(
+            track.rail_w[track.sleeper_node[mon_sleepers]] >= 0, track.rail_w[track.sleeper_node[mon_sleepers]],
+            track.sleeper_dof[mon_sleepers])]).astype(np.int32),
         u0=u0, q0=q0, F0=F0, v0=v0, a0=a0, qd0=qd0, qdd0=qdd0,
     )
     return P

@@ -25,7 +25,8 @@ class PassageResult:
     sleeper_x_m, sleeper_deflection_max_m (the Guérin d), sleeper_deflection_min_m,
     ballast_compression_max_m, rail_seat_load_max_n, rail_seat_load_min_n : (ns,)
     node_x_m, rail_deflection_max_m, rail_deflection_min_m : (nn,)
-    monitor_sleepers : (nm,) sleeper indices, monitor_deflection_m : (nt, nm)
+    monitor_sleepers : (nm,) sleeper indices, monitor_deflection_m : (nt, nm) their deflection,
+    monitor_rail_deflection_m : (nt, nm) the rail's deflection above them (at the rail seat)
     void_m, support_open_steps : (ns,) or None, passages over voided sleepers
         (:mod:`.voids`); ``support_compression_max_m`` is then the law's d
     success, message : the integration status (Newton non-convergence is reported here)
@@ -68,6 +69,10 @@ class PassageResult:
     #: max(0, max_t u_s - g_j) where a void exists, the sleeper deflection elsewhere (None
     #: without voids: then it is ``sleeper_deflection_max_m``)
     support_compression_max_m: np.ndarray | None = None
+
+    #: rail deflection (m, down) above each monitored sleeper, (nt, nm): with
+    #: ``monitor_deflection_m`` the pad's compression, hence the rail-seat load history
+    monitor_rail_deflection_m: np.ndarray | None = None
 
     @property
     def contact_loss_s(self) -> np.ndarray:

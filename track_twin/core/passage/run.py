@@ -175,6 +175,10 @@ def _execute(P: Problem, name, static_loads, speed, t, wheel_x, backend, t_start
             f"(t = {out['fail_step'] * P.dt:.5f} s) within {P.maxit} iterations"
         )
     nsteps_newton = max(steps_done, 1)
+    nm = P.mon_dof.size // 2  # sleeper DOFs, then the rail DOFs above them (problem.prepare)
+    mon_sl = np.searchsorted(track.sleeper_dof, P.mon_dof[:nm])
+    mon_rail = out["mon_hist"][sl][:, nm:].copy()
+    mon_rail[:, track.rail_w[track.sleeper_node[mon_sl]] < 0] = 0.0  # a pinned end: the rail is fixed there
     return PassageResult(
         vehicle=name, speed_m_s=speed, dt_s=P.dt, time_s=t[sl], wheel_x_m=wheel_x[sl],
         contact_force_n=out["F_hist"][sl], rail_deflection_under_wheel_m=out["w_hist"][sl],
@@ -184,9 +188,9 @@ def _execute(P: Problem, name, static_loads, speed, t, wheel_x, backend, t_start
         rail_seat_load_max_n=out["rs_max"], rail_seat_load_min_n=out["rs_min"],
         node_x_m=track.node_x_m, rail_deflection_max_m=out["w_max"],
         rail_deflection_min_m=out["w_min"],
-        monitor_sleepers=monitor_sleepers(track, ()) if P.mon_dof.size == 0 else
-        np.searchsorted(track.sleeper_dof, P.mon_dof),
-        monitor_deflection_m=out["mon_hist"][sl], success=out["status"] == 0, message=msg,
+        monitor_sleepers=monitor_sleepers(track, ()) if P.mon_dof.size == 0 else mon_sl,
+        monitor_deflection_m=out["mon_hist"][sl][:, :nm],
+        monitor_rail_deflection_m=mon_rail, success=out["status"] == 0, message=msg,
         steps=steps_done, newton_iterations_mean=out["newton_total"] / nsteps_newton if P.nv else 0.0,
         newton_iterations_max=out["newton_max"], backend=("c" if use_c else "numpy") + ("-voids" if voids is not None else ""),
         wall_time_s=wall, final_state=out["state"],
