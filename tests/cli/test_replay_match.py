@@ -43,7 +43,7 @@ def test_prediction_differences_find_a_difference(tmp_path, scale, match):
     _bag(tmp_path / "engine", 1.0)
     _bag(tmp_path / "graph", scale, ns="/sec")
     d = prediction_differences(tmp_path / "engine", tmp_path / "graph", ns="/sec")
-    assert set(d) == {"sensors", "survey", "settlement"}
+    assert set(d) == {"sensors", "survey", "settlement", "level"}
     assert (max(d.values()) <= PREDICTION_RTOL) is match
     if not match:
         assert d["settlement"] == pytest.approx(1e-6, rel=1e-6) and d["survey"] == pytest.approx(1e-6, rel=1e-3)

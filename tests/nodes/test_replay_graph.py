@@ -92,7 +92,7 @@ def test_replay_through_the_graph(ros_procs, thin_run, tmp_path):
     # the same predictions as the engine's (relative 1e-9: the same functions on the same numbers;
     # the deflections recomputed from the contact forces agree to ~1e-15, here to the bit)
     diffs = rep["graph"]["prediction_differences"]
-    assert set(diffs) == {"sensors", "survey", "settlement"} and max(diffs.values()) <= 1e-9, diffs
+    assert set(diffs) == {"sensors", "survey", "settlement", "level"} and max(diffs.values()) <= 1e-9, diffs
     assert rep["graph"]["predictions_match"] is True
     # the residuals the comparison node computed live: one per passage and per survey, equal to
     # the engine's
@@ -173,7 +173,6 @@ def test_replay_graph_ctrl_c_keeps_the_recording(ros_procs, thin_run, tmp_path):
                                        (("--live",), "--rate, --live and --namespace need --ros"),
                                        (("--namespace", "/a"), "--rate, --live and --namespace need --ros"),
                                        (("--ros", "--namespace", "/9a"), "--namespace: namespace must be"),
-                                       (("--ros", "--assimilate"), "--assimilate with --ros is not available"),
                                        (("--ros", "--rate", "0"), "--rate must be > 0")])
 def test_replay_ros_flags_refused_in_one_line(tmp_path, args, says):
     out = subprocess.run([sys.executable, "-m", "track_twin", "replay", str(RUN), *args, "--out", str(tmp_path / "o")],
@@ -223,4 +222,34 @@ def test_replay_graph_in_a_namespace_with_the_truth(ros_procs, thin_run, tmp_pat
                     ratios[st.name] = float(v["rms_error"]) / sigma[v["quantity"]]
     first = [v for k, v in ratios.items() if k.startswith("comparison: passage 0:")]
     assert len(ratios) == 20 and len(first) == 5 and 0.8 <= min(first) and max(first) <= 1.25, ratios
+    assert time.monotonic() - t0 < 60
+
+
+@pytest.mark.ros
+def test_replay_graph_assimilates_as_the_engine(ros_procs, thin_run, tmp_path):
+    """``--ros --assimilate``: the accumulator resets its geometry to each measured survey it
+    receives (registered against the first, band-passed) and the graph's predictions and
+    residuals are the engine's (relative 1e-9), which differ from the run without assimilation."""
+    bag, counts = thin_run
+    out = tmp_path / "out"
+    t0 = time.monotonic()
+    proc = _cli(ros_procs, str(bag), "--ros", "--assimilate", "--rate", repr(YEAR_S / 5.0), "--no-figures", "--json",
+                "--out", str(out), name="replay")
+    try:
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, stderr[-3000:]
+    rep = json.loads(stdout)
+    assert rep["assimilate"] is True
+    diffs = rep["graph"]["prediction_differences"]
+    assert set(diffs) == {"sensors", "survey", "settlement", "level"} and max(diffs.values()) <= 1e-9, diffs
+    assert rep["graph"]["predictions_match"] is True and rep["graph"]["residuals_match"] is True
+    got = _topics(out / "bag")
+    nb = len(rep["blocks"])
+    assert got["/track/geometry"] == nb + 4 + 1  # each block's, each assimilated survey's, the final one
+    # the assimilated twin predicts the first survey as measured (the default model's 8 mm
+    # irregularity is gone from the second survey on): SD error within 10 % after survey 1
+    assert all(abs(e) < 0.1 for s_ in rep["surveys"][1:] for e in s_["sd_relative_error"]), rep["surveys"]
     assert time.monotonic() - t0 < 60

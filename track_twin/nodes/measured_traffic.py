@@ -19,7 +19,14 @@ two surveys in equal-count blocks) — and, once a block's trains are all in:
    passage's start: train_passage predicts the sensor signals on them.
 
 After the last block the remaining surveys are predicted and the final geometry is published
-(``no_passage``); the ``loop`` status then says ``state=finished``.  The arithmetic is the
+(``no_passage``); the ``loop`` status then says ``state=finished``.
+
+With the plan's ``assimilate`` the node also takes the measured surveys (``field/survey``,
+latched): after predicting a survey it registers it against the first one
+(:func:`~track_twin.scenario.replay.survey_offset`) and resets its geometry to the survey's level
+band-passed to the model's irregularity band (:func:`~track_twin.scenario.replay.survey_level`),
+publishing that geometry (``no_passage``); the settlement keeps counting.  A block waits until
+every survey dated up to its first train has been received.  The arithmetic is the
 one-process replay's (:func:`track_twin.scenario.replay.replay`): the same functions on the same
 numbers; only the deflections come through train_passage and track_response (the track's
 response recomputed from the contact forces, ~1e-15 relative of the coupled passage's).
@@ -57,6 +64,10 @@ MEASURED_TOPICS = {
 }
 
 
+SURVEY_TOPIC = TopicSpec("field/survey", "track_twin_msgs/msg/TrackSurvey", "reliable", "transient_local", 16,
+                         "measured surveys (latched), assimilated with the plan's `assimilate`")
+
+
 def load_plan(path: str) -> dict:
     """The replay plan of ``path`` (JSON of :func:`track_twin.scenario.replay.replay_plan`)."""
     try:
@@ -87,6 +98,12 @@ class MeasuredTraffic:
         self.grid = np.asarray(setup.grid_x_m, dtype=float)
         self.vehicle_axle_load_n = 2.0 * float(np.asarray(setup.base.vehicle.static_wheel_loads_n)[0])
         self.tau = np.zeros(node._sleeper_x.size)
+        # the geometry's base: the initial level, or the last assimilated survey's, and the
+        # settlement at that moment (the engine's base_level / base_tau)
+        self.base_level = np.asarray(node._level0, dtype=float).copy()
+        self.base_tau = self.tau.copy()
+        self.assimilate = plan.get("assimilate")
+        self.measured_surveys: dict[str, Any] = {}
         self.cycles = 0.0
         self.block = 0  # the block to run next (or whose response is awaited)
         self.awaiting = False
@@ -99,13 +116,15 @@ class MeasuredTraffic:
         self._pg_pub = node.create_publisher(node._Geometry, "replay/passage_geometry", q["replay/passage_geometry"])
         self._survey_pub = node.create_publisher(TrackSurvey, "replay/survey", q["replay/survey"])
         node.create_subscription(TrainEvent, "field/train_events", self._on_train, q["field/train_events"])
+        if self.assimilate:
+            node.create_subscription(TrackSurvey, "field/survey", self._on_survey, qos_profile(SURVEY_TOPIC))
         node.state = "running"
         self.report(Level.OK, f"waiting for the {sum(b['n_trains'] for b in self.blocks):,} measured trains")
 
     # -- state ----------------------------------------------------------------------------------
     def level(self, tau: np.ndarray) -> np.ndarray:
         """The rail level (m, up) of the settlement ``tau`` (m, down, per sleeper)."""
-        return self.node._level0 + np.asarray(self.node.setup.settlement_to_level(tau.copy()), dtype=float)
+        return self.base_level + np.asarray(self.node.setup.settlement_to_level(tau - self.base_tau), dtype=float)
 
     def report(self, level: Level, message: str) -> None:
         n = self.node
@@ -136,7 +155,12 @@ class MeasuredTraffic:
         self._maybe_run()
 
     def _maybe_run(self) -> None:
-        if self.awaiting or self.block >= len(self.blocks) or self.node.state != "running":
+        if self.awaiting or self.node.state != "running":
+            return
+        if self.block >= len(self.blocks):
+            if not (self.assimilate and any(sv["date"] not in self.measured_surveys
+                                            for sv in self.surveys[self.survey_next:])):
+                self._finish()
             return
         b = self.blocks[self.block]
         first, n = int(b["first"]), int(b["n_trains"])
@@ -146,6 +170,9 @@ class MeasuredTraffic:
             self.fail(f"block {self.block + 1}: its first train was measured at {b['first_ns']} ns, the "
                       f"{first + 1}th train received is at {self._events_ns[first]} ns (a train was lost or added)")
             return
+        if self.assimilate and any(sv["ns"] <= int(b["first_ns"]) and sv["date"] not in self.measured_surveys
+                                   for sv in self.surveys[self.survey_next:]):
+            return  # a survey to assimilate first has not arrived yet (_on_survey runs the block)
         self._surveys_upto(int(b["first_ns"]))
         from ..scenario.replay import block_traffic
 
@@ -208,10 +235,11 @@ class MeasuredTraffic:
         self._publish_settlement(cyc)
         self.block += 1
         self.awaiting = False
-        if self.block < len(self.blocks):
-            self.report(Level.OK, f"block {self.block}/{len(self.blocks)} settled")
-            self._maybe_run()
-            return
+        self.report(Level.OK, f"block {self.block}/{len(self.blocks)} settled")
+        self._maybe_run()
+
+    def _finish(self) -> None:
+        """After the last block: the remaining surveys, the final geometry, state finished."""
         self._surveys_upto(None)
         n_ = self.node
         g = header(n_, n_._Geometry(iteration=self.block, load_cycles=float(self.cycles), no_passage=True),
@@ -249,6 +277,44 @@ class MeasuredTraffic:
             header(self.node, m, time_msg(int(sv["ns"])))
             self._survey_pub.publish(m)
             self.survey_next += 1
+            if self.assimilate:
+                self._assimilate(sv)
+                level = None
+
+    def _on_survey(self, msg: Any) -> None:
+        from ..bag.measured import survey_of_msg
+
+        try:
+            self.measured_surveys[msg.date] = survey_of_msg(msg)
+        except (InputError, ValueError) as exc:
+            self.fail(f"bad field/survey message ({msg.date}): {exc}")
+            return
+        self._maybe_run()
+
+    def _assimilate(self, sv: dict) -> None:
+        """Reset the geometry to the measured survey ``sv`` (the engine's ``assimilate``)."""
+        from ..scenario.replay import survey_level, survey_offset
+
+        a = self.assimilate
+        s = self.measured_surveys.get(sv["date"])
+        ref = self.measured_surveys.get(self.surveys[0]["date"])
+        if s is None or ref is None:
+            # only the surveys after the last train are predicted without waiting: not assimilated
+            self.node.get_logger().warning(f"survey {sv['date']} not received: not assimilated")
+            return
+        offset = 0.0
+        if sv is not self.surveys[0]:
+            offset, note = survey_offset(ref, s, rail=a["rail"], search_m=a["search_m"])
+            if note:
+                self.node.get_logger().warning(f"survey {sv['date']}: {note}")
+        self.base_level = survey_level(s, offset, self.origin_m, self.grid, a["rail"], tuple(a["band_m"]))
+        self.base_tau = self.tau.copy()
+        n_ = self.node
+        g = header(n_, n_._Geometry(iteration=self.block, load_cycles=float(self.cycles), no_passage=True),
+                   time_msg(int(sv["ns"])))
+        self._fill(g, self.base_level)
+        n_._geometry = g
+        n_._geo_pub.publish(g)
 
 
 def _utc(ns: int):

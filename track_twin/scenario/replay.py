@@ -51,7 +51,7 @@ from .config import section
 from .prediction import PredictionSetup, build_prediction
 
 __all__ = ["ReplayModel", "ReplayResult", "block_traffic", "model_from_config", "model_from_truth", "passage_train",
-           "replay", "replay_blocks", "replay_plan", "survey_offset", "survey_times"]
+           "replay", "replay_blocks", "replay_plan", "survey_level", "survey_offset", "survey_times"]
 
 #: Required topics of a measured bag for a replay.
 REQUIRED_TOPICS = ("/field/survey", "/field/train_events")
@@ -206,7 +206,7 @@ def passage_train(event_times_s: np.ndarray, start: dt.datetime) -> tuple[int, s
     return i, ""
 
 
-def replay_plan(run, *, increments: int = 3) -> dict:
+def replay_plan(run, *, increments: int = 3, assimilate: dict | None = None) -> dict:
     """The plan of a measured run's replay through the ROS graph (JSON-able, SI, stamps in ns).
 
     What the graph's accumulator needs to group the measured trains as :func:`replay` does
@@ -214,6 +214,9 @@ def replay_plan(run, *, increments: int = 3) -> dict:
     and its train count (the accumulator counts the axles of the trains it receives), the surveys
     (date, stamp) and per recorded wayside passage its stamp, its train (:func:`passage_train`)
     and its block.  ``origin_m`` is the model's x = 0 (the first survey's first chainage).
+    ``assimilate``: None, or ``{"rail", "search_m", "band_m"}`` — reset the geometry to each
+    survey as :func:`replay` does with ``assimilate`` (its rail, registration search range and the
+    model's irregularity band).
     """
     from ..bag.measured import _ns
 
@@ -239,12 +242,16 @@ def replay_plan(run, *, increments: int = 3) -> dict:
         "blocks": [{"first_ns": _ns(events[a].time), "first": int(a), "n_trains": int(b - a)} for a, b in ranges],
         "surveys": [{"date": s.date.isoformat(), "ns": _ns(t)} for s, t in zip(surveys, times)],
         "passages": passages,
+        "assimilate": None if assimilate is None else {"rail": str(assimilate["rail"]),
+                                                       "search_m": float(assimilate["search_m"]),
+                                                       "band_m": [float(b) for b in assimilate["band_m"]]},
     }
 
 
-def _survey_level(survey: Survey, offset_m: float, origin_m: float, grid: np.ndarray, rail: str,
-                  band_m) -> np.ndarray:
-    """A survey's level on the model grid, band-passed (the assimilated geometry)."""
+def survey_level(survey: Survey, offset_m: float, origin_m: float, grid: np.ndarray, rail: str,
+                 band_m) -> np.ndarray:
+    """A survey's level (m, up) on the model grid (m), shifted by its registration offset (m) and
+    band-passed to ``band_m`` (m): the geometry a replay assimilates."""
     prof, _ = survey.shifted(offset_m).to_profile(rail, origin_m=origin_m, max_gap_m=4.0)
     step = survey.step_m if math.isfinite(survey.step_m) else float(np.median(np.diff(prof.x_m)))
     x = np.arange(prof.x_m[0], prof.x_m[-1] + 1e-9, step)
@@ -252,6 +259,9 @@ def _survey_level(survey: Survey, offset_m: float, origin_m: float, grid: np.nda
     if band_m:
         z = band_filter(z, step, band_m)
     return np.interp(grid, x, z)
+
+
+_survey_level = survey_level  # the name the calibration inputs import
 
 
 def survey_offset(ref: Survey, survey: Survey, *, rail: str = "mean", search_m: float = 5.0) -> tuple[float, str]:
@@ -378,7 +388,7 @@ def replay(
                 + ", ".join(f"{1e3 * v:.3f}" for v in cmp.sd_predicted_m) + f" mm; D1 correlation {cmp.d1_correlation:.3f}"
                 + (f"; registered {offset:+.3f} m" if survey_i else ""))
             if assimilate:
-                base_level = _survey_level(s, offset, origin, grid, rail, model.band_m)
+                base_level = survey_level(s, offset, origin, grid, rail, model.band_m)
                 base_tau = tau_now.copy()
                 emit("geometry", times[survey_i], {"iteration": len(res.blocks), "cycles": res.cycles,
                                                    "level_m": base_level, "tau_m": tau_now.copy(), "assimilated": True,

@@ -20,10 +20,12 @@ DESCRIPTION = (
     "compared (peak and RMS error per sensor, time-aligned), at each survey the geometry (SD of D1 "
     "per segment, D1 max, D1 correlation after registration). --assimilate resets the twin's "
     "geometry to each survey. Writes DIR/bag (the measured topics and the predictions side by "
-    "side), DIR/replay.json and figures. Runs in one process; with --ros the engine's predictions "
-    "and the measured run are then played through the ROS graph (two players, the comparison node "
-    "computing the residuals live, the recorder into DIR/bag; --live serves it over Foxglove). "
-    "Ctrl-C keeps what was computed or recorded."
+    "side), DIR/replay.json and figures. Runs in one process; with --ros the measured run is then "
+    "played into the twin's ROS graph, whose nodes predict it again (the accumulator counting the "
+    "measured axles, train_passage and track_response running the passages and the sensors, the "
+    "comparison node computing the residuals live, the recorder into DIR/bag; --live serves it "
+    "over Foxglove), checked against the one-process predictions. Ctrl-C keeps what was computed "
+    "or recorded."
 )
 
 
@@ -43,9 +45,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", metavar="DIR", help="output directory, new or empty (default: BAG_replay)")
     parser.add_argument("--no-figures", action="store_true", help="skip the figures")
     parser.add_argument("--ros", action="store_true",
-                        help="then play the measured run and the predictions through the ROS graph: players, "
-                        "comparison node (residuals live on /replay/residuals), recorder into DIR/bag; the "
-                        "engine's own bag goes to DIR/predictions")
+                        help="then play the measured run into the twin's ROS graph, whose nodes predict it "
+                        "(residuals live on /replay/residuals, recorder into DIR/bag); the one-process "
+                        "predictions, the reference, go to DIR/predictions")
     parser.add_argument("--namespace", metavar="NS", default=None,
                         help="with --ros: run the graph under this ROS namespace (its nodes and the measured "
                         "topics, e.g. /section_98 -> /section_98/field/survey)")
@@ -97,9 +99,6 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--out {out} already exists and is not empty")
     if not args.ros and (args.rate is not None or args.live or args.namespace is not None):
         raise InputError("--rate, --live and --namespace need --ros (the one-process replay has no graph to play or watch)")
-    if args.ros and args.assimilate:
-        raise InputError("--assimilate with --ros is not available: the graph's accumulator does not reset its "
-                         "geometry to the surveys (replay without --ros assimilates)")
     if args.namespace is not None:
         from ...ros_env import normalize_namespace
 
@@ -148,7 +147,7 @@ def run(args: argparse.Namespace) -> int:
     result = result_holder["r"]
     graph = None
     if args.ros:
-        graph = _run_graph(args, bag, engine_bag, out, measured, live, progress)
+        graph = _run_graph(args, bag, engine_bag, out, measured, live, progress, model)
         if graph["code"] != 0:
             (out / "replay.json").write_text(to_json({**result.to_dict(), "complete": False, "graph": graph,
                                                       "predictions": str(engine_bag)}) + "\n")
@@ -191,10 +190,11 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run_graph(args, bag: Path, engine_bag: Path, out: Path, measured, live: dict, progress) -> dict:
-    """Play the measured bag and the engine's predictions through the ROS graph
-    (:class:`~track_twin.nodes.replay_launcher.ReplayGraphLauncher`) into ``out/bag``; returns
-    its outcome, the recorded counts and whether the recorded residuals are the engine's."""
+def _run_graph(args, bag: Path, engine_bag: Path, out: Path, measured, live: dict, progress, model) -> dict:
+    """Play the measured bag into the twin's ROS graph
+    (:class:`~track_twin.nodes.replay_launcher.ReplayGraphLauncher`), recorded into ``out/bag``;
+    returns its outcome, the recorded counts and whether the graph's predictions and residuals
+    are the engine's (``engine_bag``)."""
     from ...bag.reader import BagReader
     from ...nodes.replay_launcher import ReplayGraphLauncher
     from ...ros_env import ros_env
@@ -212,11 +212,14 @@ def _run_graph(args, bag: Path, engine_bag: Path, out: Path, measured, live: dic
     live_args = {n: cmd + ["-p", "all_topics:=true"] for n, cmd in live.items()}
     # the nodes predict with the engine's model: the config, or the truth file itself
     model_file = args.truth or args.config
-    launcher = ReplayGraphLauncher(bag, replay_plan(measured, increments=args.increments), out / "replay_plan.json",
+    assimilate = {"rail": args.rail, "search_m": 5.0, "band_m": model.band_m} if args.assimilate else None
+    plan = replay_plan(measured, increments=args.increments, assimilate=assimilate)
+    launcher = ReplayGraphLauncher(bag, plan, out / "replay_plan.json",
                                    rate, str(Path(model_file).resolve()) if model_file else None,
                                    out / "bag", out / "logs", ros_env(), extra_children=live_args,
                                    extra_waits={n: ("replay/residuals",) for n in live_args},
                                    namespace=args.namespace or "/",
+                                   extra_args={"comparison": ["-p", f"rail:={args.rail}"]},
                                    timeout_s=max(60.0, 3.0 * span_s / rate + 30.0))
     if live:
         from ...live.launch import live_urls
@@ -291,9 +294,9 @@ def residuals_match(engine_bag, graph_bag, rtol: float = PREDICTION_RTOL, ns: st
 def prediction_differences(engine_bag, graph_bag, ns: str = "/") -> dict[str, float]:
     """Largest relative difference of the graph's predictions from the engine's, per kind:
     ``sensors`` (each passage's predicted signals, over its largest magnitude), ``survey`` (the
-    predicted level at each survey, over its largest magnitude) and ``settlement`` (the
+    predicted level at each survey, over its largest magnitude), ``settlement`` and ``level`` (the
     settlement at each block's start, ``track/geometry`` against ``/replay/geometry``, over the
-    largest settlement).  Both run the same functions on the same numbers; the graph's
+    largest settlement; the rail level there, over its largest magnitude).  Both run the same functions on the same numbers; the graph's
     deflections come through the track's response to the passage's contact forces, ~1e-15
     relative of the coupled passage's, which the power law and the blocks carry to ~1e-14:
     :data:`PREDICTION_RTOL` (1e-9) leaves room for the platform and nothing else.  A kind
@@ -333,6 +336,7 @@ def prediction_differences(engine_bag, graph_bag, ns: str = "/") -> dict[str, fl
         tau = max(float(np.max(np.abs(m.settlement_m))) for m in e.values()) or 1.0
         out["settlement"] = max(float(np.max(np.abs(np.asarray(g[k].settlement_m) - np.asarray(e[k].settlement_m))))
                                 for k in e) / tau
+        out["level"] = max(rel(g[k].level_m, e[k].level_m) for k in e)
     return out
 
 
