@@ -218,7 +218,9 @@ def replay_plan(run, *, increments: int = 3, assimilate: dict | None = None) -> 
     survey as :func:`replay` does with ``assimilate`` (its rail, registration search range and the
     model's irregularity band).
     """
-    from ..bag.measured import _ns
+    def _ns(t: dt.datetime) -> int:  # the stamp of a measured time, as the measured bag writes it
+        delta = t - dt.datetime(1970, 1, 1, tzinfo=dt.timezone.utc)
+        return (delta.days * 86400 + delta.seconds) * 10**9 + delta.microseconds * 1000
 
     if not run.surveys:
         raise InputError("the measured run has no survey: the twin's section and geometry come from the surveys")
