@@ -195,3 +195,56 @@ def test_cli_json_and_forecast(csvs, capsys, tmp_path):
     assert r["p05"] is None or r["median"] is None or r["p05"] <= r["median"]
     assert main(["forecast", str(tmp_path / "c"), "--out", str(tmp_path / "g"), "--by", "2020-01-01"]) == 1
     assert "not after the last survey" in capsys.readouterr().err
+
+
+def test_figures_written_and_their_data_are_the_json_numbers(csvs, capsys, tmp_path):
+    """calibrate and forecast write their PNGs into --out (none with --no-figures), and what the
+    builders plot is the JSON's numbers (lines and points read back from the artists)."""
+    import json
+
+    from track_twin.core.settlement import GUERIN_SETS
+    from track_twin.scenario.calibration_figures import factor_figure, fan_figure, posterior_figure
+
+    d, p = csvs
+    assert main(["calibrate", *p, "--traffic", str(d / "ev.csv"), "--cell-sleepers", "10",
+                 "--out", str(tmp_path / "c")]) == 0
+    assert main(["forecast", str(tmp_path / "c"), "--out", str(tmp_path / "f"), "--years", "3"]) == 0
+    for f in (tmp_path / "c" / "posterior.png", tmp_path / "c" / "factor.png", tmp_path / "f" / "fan.png"):
+        assert f.stat().st_size > 10_000 and f.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", f
+    assert main(["calibrate", *p, "--traffic", str(d / "ev.csv"), "--cell-sleepers", "10", "--no-figures",
+                 "--out", str(tmp_path / "c2")]) == 0
+    assert not list((tmp_path / "c2").glob("*.png"))
+    capsys.readouterr()
+    post = json.loads((tmp_path / "c" / "posterior.json").read_text())
+    fc = json.loads((tmp_path / "f" / "forecast.json").read_text())
+
+    def line(ax, label):
+        (ln,) = [a for a in ax.get_lines() if a.get_label() == label]
+        return np.asarray(ln.get_xdata()), np.asarray(ln.get_ydata(), dtype=float)
+
+    ax = posterior_figure(post).axes[0]
+    x, y = line(ax, "median")
+    assert x[0] == post["alpha_mm"]["median"] and y[0] == post["beta"]["median"]
+    x, _ = line(ax, "interval alpha")
+    assert list(x) == [post["alpha_mm"]["p05"], post["alpha_mm"]["p95"]]
+    _, y = line(ax, "interval beta")
+    assert list(y) == [post["beta"]["p05"], post["beta"]["p95"]]
+    x, y = line(ax, "table 1")
+    assert list(x) == [c.alpha_mm for c in GUERIN_SETS.values()] and list(y) == [c.beta for c in GUERIN_SETS.values()]
+
+    ax = factor_figure(post).axes[0]
+    x, y = line(ax, "median")
+    assert np.array_equal(x.astype(float), post["factor"]["sleeper_chainage_m"]) and np.array_equal(y, post["factor"]["median"])
+    assert line(ax, "largest")[1][0] == post["largest_factor"]["median"]
+
+    fig = fan_figure(fc)
+    assert len(fig.axes) == len(fc["segments"]) + 1
+    for ax, s, b in zip(fig.axes, fc["segments"], fc["baseline"]["segments"]):
+        np.testing.assert_allclose(line(ax, "median")[1], 1e3 * np.asarray(s["sd_m"]["median"]), rtol=1e-15)
+        np.testing.assert_allclose(line(ax, "surveys")[1], 1e3 * np.asarray(b["survey_sd_m"]), rtol=1e-15)
+        np.testing.assert_allclose(line(ax, "baseline")[1], 1e3 * np.asarray(b["sd_m"]["median"]), rtol=1e-15)
+        x = line(ax, "median")[0]
+        assert [str(v) for v in x] == fc["horizon"]["dates"]
+    last = fig.axes[-1]
+    np.testing.assert_allclose(line(last, "median")[1], 1e3 * np.asarray(fc["d1_max_m"]["median"]), rtol=1e-15)
+    np.testing.assert_allclose(line(last, "surveys")[1], 1e3 * np.asarray(fc["survey_d1_max_m"]), rtol=1e-15)

@@ -31,7 +31,7 @@ from ..core.en13848 import band_filter, segment_sd
 from ..core.errors import InputError
 from .posterior import CalibrationData, Posterior, _Model, quantiles
 
-__all__ = ["forecast", "linear_baseline", "survey_sd"]
+__all__ = ["forecast", "linear_baseline", "survey_d1_max", "survey_sd"]
 
 
 def _fill(z: np.ndarray) -> np.ndarray:
@@ -66,6 +66,11 @@ def survey_sd(data: CalibrationData) -> np.ndarray:
         d1 = _d1(np.asarray(y, dtype=float), data)
         out.append([float(np.std(d1[m])) for m in masks])
     return np.asarray(out)
+
+
+def survey_d1_max(data: CalibrationData) -> np.ndarray:
+    """(K,) largest |D1| of each (registered, low-passed) survey over the section, m."""
+    return np.array([float(np.max(np.abs(_d1(np.asarray(y, dtype=float), data)))) for y in data.levels_m])
 
 
 def _date(start: str, days: float) -> str | None:
@@ -222,6 +227,7 @@ def forecast(
                     "dates": dates},
         "segments": seg_out,
         "d1_max_m": quantiles(d1max),
+        "survey_d1_max_m": [float(v) for v in survey_d1_max(data)],
         "reach": {k: _q_dates(np.asarray(v), data) for k, v in reach.items()},
         "by_date": by.isoformat(),
         "baseline": linear_baseline(data, days),

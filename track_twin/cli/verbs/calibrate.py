@@ -17,7 +17,8 @@ DESCRIPTION = (
     "Table 1), of a factor on alpha per sleeper (smoothness prior), of the survey noise and of the "
     "surveys' chainage offsets: the Laplace approximation at the maximum. The sleeper deflections "
     "are computed once per survey interval on the measured geometry; the likelihood runs no passage. "
-    "Writes DIR/posterior.json (the summary and what `track-twin forecast` reads) and DIR/data.npz. "
+    "Writes DIR/posterior.json (the summary and what `track-twin forecast` reads), DIR/data.npz and "
+    "the figures DIR/posterior.png (alpha, beta over the Table-1 sets) and DIR/factor.png (unless --no-figures). "
     "Exit 1 when the optimisation did not converge, unless --allow-unconverged."
 )
 
@@ -35,6 +36,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--allow-unconverged", action="store_true",
                         help="write and print a posterior that did not converge (exit 0)")
     parser.add_argument("--out", metavar="DIR", required=True, help="output directory, new or empty")
+    parser.add_argument("--no-figures", action="store_true", help="do not write the PNG figures")
     add_json(parser)
 
 
@@ -81,6 +83,11 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     data.save(out / "data.npz")
     (out / "posterior.json").write_text(to_json({**summary, "posterior": post.to_dict()}) + "\n", encoding="utf-8")
+    figs = []
+    if not args.no_figures:
+        from ...scenario.calibration_figures import calibration_figures
+
+        figs = calibration_figures(summary, post, out)
     a, b, f = summary["alpha"], summary["beta"], summary["largest_factor"]
     lines = [
         f"calibrated on {len(data.dates)} surveys ({data.dates[0]} to {data.dates[-1]}), "
@@ -90,7 +97,8 @@ def run(args: argparse.Namespace) -> int:
         f"  beta  {b['median']:.3f} (90 %: {b['p05']:.3f} to {b['p95']:.3f})",
         f"  noise sigma {1e3 * summary['sigma_m']['median']:.3f} mm; largest factor on alpha {f['median']:.2f} "
         f"(90 %: {f['p05']:.2f} to {f['p95']:.2f}) at sleeper {f['sleeper']}, chainage {f['chainage_m']:.1f} m",
-        f"  wrote {out / 'posterior.json'} and {out / 'data.npz'} in {summary['elapsed_s']:.1f} s",
+        f"  wrote {out / 'posterior.json'} and {out / 'data.npz'}"
+        + "".join(f", {p.name}" for p in figs) + f" in {summary['elapsed_s']:.1f} s",
     ]
     emit(args, summary, lines)
     return 0

@@ -17,7 +17,7 @@ DESCRIPTION = (
     "and dates (5/50/95 %), the cycles and date at which AL, IL and IAL (D1 max) and the SD alert "
     "limit are reached, per segment the probability of reaching IL by --by, and the baseline: a "
     "linear trend of SD per segment through the same surveys with its 90 % interval. Writes "
-    "DIR/forecast.json."
+    "DIR/forecast.json and the fan chart DIR/fan.png (unless --no-figures)."
 )
 
 
@@ -28,6 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--by", metavar="DATE", help="date of the probability of reaching IL (default: the horizon's end)")
     parser.add_argument("--draws", type=int, default=400, help="posterior draws used (default 400)")
     parser.add_argument("--out", metavar="DIR", required=True, help="output directory, new or empty")
+    parser.add_argument("--no-figures", action="store_true", help="do not write the fan chart")
     add_json(parser)
 
 
@@ -59,6 +60,11 @@ def run(args: argparse.Namespace) -> int:
     result["elapsed_s"] = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)
     (out / "forecast.json").write_text(to_json(result) + "\n", encoding="utf-8")
+    figs = []
+    if not args.no_figures:
+        from ...scenario.calibration_figures import forecast_figures
+
+        figs = forecast_figures(result, out)
     r = result["reach"]
     lines = [f"forecast from {data.dates[-1]} over {args.years:g} years ({data.cycles_per_day:,.0f} cycles/day), "
              f"{result['n_draws']} posterior draws"]
@@ -71,6 +77,7 @@ def run(args: argparse.Namespace) -> int:
                      f"in {args.years:g} y {1e3 * s['sd_m']['median'][-1]:.3f} mm (90 %: {1e3 * s['sd_m']['p05'][-1]:.3f}"
                      f"-{1e3 * s['sd_m']['p95'][-1]:.3f}); linear trend {1e3 * b['sd_m']['median'][-1]:.3f} mm; "
                      f"P(IL by {result['by_date']}) = {s['p_reach_il_by_date']:.2f}")
-    lines.append(f"  wrote {out / 'forecast.json'} in {result['elapsed_s']:.1f} s")
+    lines.append(f"  wrote {out / 'forecast.json'}" + "".join(f", {p.name}" for p in figs)
+                 + f" in {result['elapsed_s']:.1f} s")
     emit(args, result, lines)
     return 0
