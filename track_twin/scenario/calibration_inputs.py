@@ -37,7 +37,7 @@ from ..core.errors import InputError
 from ..field.registration import register
 from ..field.survey import Survey
 from ..field.traffic import TrainEvents
-from .replay import _survey_level, model_from_config
+from .replay import model_from_config, survey_level
 
 __all__ = ["calibration_data"]
 
@@ -140,7 +140,7 @@ def _deflection(model, survey: Survey, offset_m: float, origin_m: float, events:
     """d per sleeper (m): one passage on the survey's band-passed geometry at the events' mean
     speed, scaled by their mean axle load over the twin vehicle's."""
     scn = model.scenario
-    level = _survey_level(survey, offset_m, origin_m, model.grid_x_m, "mean", model.band_m)
+    level = survey_level(survey, offset_m, origin_m, model.grid_x_m, "mean", model.band_m)
     speed = float(np.mean([e.speed_m_s for e in events]))
     load = float(np.mean([np.mean(e.static_axle_load_n) for e in events]))
     out = dataclasses.replace(scn, passage=scn.passage.replace(speed_m_s=speed)).run(level)

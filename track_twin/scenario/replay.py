@@ -263,7 +263,6 @@ def survey_level(survey: Survey, offset_m: float, origin_m: float, grid: np.ndar
     return np.interp(grid, x, z)
 
 
-_survey_level = survey_level  # the name the calibration inputs import
 
 
 def survey_offset(ref: Survey, survey: Survey, *, rail: str = "mean", search_m: float = 5.0) -> tuple[float, str]:
