@@ -263,8 +263,6 @@ def survey_level(survey: Survey, offset_m: float, origin_m: float, grid: np.ndar
     return np.interp(grid, x, z)
 
 
-
-
 def survey_offset(ref: Survey, survey: Survey, *, rail: str = "mean", search_m: float = 5.0) -> tuple[float, str]:
     """The chainage offset (m) that lines ``survey`` up with the reference survey ``ref``, as the
     replay registers every survey after the first, and a note ('' if none) when the correlation
