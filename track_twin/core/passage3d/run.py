@@ -95,19 +95,29 @@ class _Contacts:
         return out + np.diag(self.gloc[step])
 
 
-def _step_compliance(ct: _Contacts, cols_of, scale: float, Gv: np.ndarray, lo: int, hi: int) -> np.ndarray:
-    """G of steps ``lo:hi``: ``scale (C_v A_v^-1 C_v^T + D^T A_t^-1 B) + diag(g)`` (hi - lo, nc, nc)."""
-    nc = ct.edof.shape[1]
+def _step_compliance(ct: _Contacts, cols_of, first: np.ndarray, group: np.ndarray, scale: float,
+                     Gv: np.ndarray, lo: int, hi: int) -> np.ndarray:
+    """G of steps ``lo:hi``: ``scale (C_v A_v^-1 C_v^T + D^T A_t^-1 B) + diag(g)`` (hi - lo, nc, nc).
+
+    Contacts at the same position (``first``: one contact per distinct position, ``group``:
+    the position of each contact) share their rail terms, and the entries of A_t^-1 between
+    the DOFs of the positions change only when a wheel enters the next element: they are
+    gathered once per distinct set of elements."""
+    nc, P = ct.edof.shape[1], first.size
     ss = np.outer(ct.sigma, ct.sigma)
-    e = ct.edof[lo:hi].reshape(-1, nc * 4)
-    sh = ct.shp[lo:hi]
+    e_all = ct.edof[lo:hi][:, first].reshape(-1, 4 * P)
+    sh = ct.shp[lo:hi][:, first]  # (m, P, 4)
+    e, inv = np.unique(e_all, axis=0, return_inverse=True)
+    inv = inv.reshape(-1)
     H = []
     for win_lo, cols, W in cols_of:
-        wl = win_lo[e]  # (m, 4nc)
-        off = e[:, :, None] - wl[:, None, :]
+        wl = win_lo[e]  # (u, 4P)
+        off = e[:, :, None] - wl[:, None, :]  # val[a, b] = A^-1[e_a, e_b], column e_b's window
         ok = (off >= 0) & (off < W)
         val = np.where(ok, cols[e[:, None, :], np.clip(off, 0, W - 1)], 0.0)
-        H.append(np.einsum("sij,skl,sijkl->sik", sh, sh, val.reshape(-1, nc, 4, nc, 4)))
+        val = val.reshape(-1, P, 4, P, 4)[inv]
+        Hp = np.einsum("sij,skl,sijkl->sik", sh, sh, val)  # (m, P, P)
+        H.append(Hp[:, group][:, :, group])
     out = scale * (Gv[None] + 0.5 * (H[0] + ss[None] * H[1]))
     idx = np.arange(nc)
     out[:, idx, idx] += ct.gloc[lo:hi]
@@ -279,6 +289,8 @@ def run_passage_3d(
     al = integration.alpha
     be, ga = hht_coefficients(al)
     bdt2, opa = be * dt * dt, 1 + al
+    c_pred, c_vpred, c_v = (0.5 - be) * dt * dt, (1 - ga) * dt, ga * dt
+    n2 = 2 * ns
     KC = sp.hstack([sp.block_diag([sym.K, anti.K]), sp.block_diag([sym.C, anti.C])], format="csr")
     U_ab = np.asfortranarray(np.concatenate([fac[0].U_ab, fac[1].U_ab], axis=1))
     cols_of = [f.columns_for(tr, np.unique(ct.edof)) for f, tr in zip(fac, (sym, anti))]
@@ -288,17 +300,51 @@ def run_passage_3d(
     AvC = Avinv @ Cm.T
     CmT = np.ascontiguousarray(Cm.T)
     Gv = Cm @ AvC
-    # the contact compliance of a step depends on the positions only: computed ahead, in
-    # blocks of steps sized to keep the (steps, 4 nc, 4 nc) gather below ~20 M numbers
-    g_block = max(1, int(2e7 // (16 * nc * nc)))
-    g_lo, G_blk = 0, _step_compliance(ct, cols_of, opa * bdt2, Gv, 0, min(g_block, nsteps + 1))
-    # flat interpolation of the contacts on the stacked state: D u = sum over 8 entries
     nt = nsteps + 1
-    didx = np.concatenate([ct.edof, ns + ct.edof], axis=2).reshape(nt, nc, 8)
-    dwt = np.concatenate([ct.shp, sigma[None, :, None] * ct.shp], axis=2).reshape(nt, nc, 8)
+    # contacts at the same offset (the two of a wheelset) share their position, hence their
+    # element, shape functions and windows: P distinct positions, contact i at position group[i]
+    _, first, group = np.unique(offsets, return_index=True, return_inverse=True)
+    npos = first.size
+    # the contacts on the stacked state, per step: rail deflection D u = Dm @ u[ud], load of
+    # the forces B F = Dm^T F / 2 at ud (8 DOFs per position: 4 per track)
+    e_pos = ct.edof[:, first].reshape(nt, 4 * npos)
+    ud = np.concatenate([e_pos, ns + e_pos], axis=1)
+    Dm = np.zeros((nt, nc, 8 * npos))
+    for i, g in enumerate(group):
+        Dm[:, i, 4 * g:4 * g + 4] = ct.shp[:, i]
+        Dm[:, i, 4 * (npos + g):4 * (npos + g) + 4] = sigma[i] * ct.shp[:, i]
+    srt = np.sort(ud, axis=1)
+    distinct = not np.any(srt[:, 1:] == srt[:, :-1])  # else (a constrained DOF, index 0) add.at
+    del srt
+
+    def add_load(step, f):
+        if distinct:
+            r[ud[step]] += Dm[step].T @ f
+        else:
+            np.add.at(r, ud[step], Dm[step].T @ f)
+
+    # the contact compliance depends on the positions only: computed ahead, in blocks of steps
+    g_block = 4096
+    g_lo, g_hi, G_blk = 0, 0, None
+    # D^T A^-1 r from the windowed columns of A_t^-1 (stacked: symmetric track's DOFs, then
+    # the antisymmetric's, both padded to the longer window): per step one gather of the
+    # columns of the contacts' DOFs and one of the residual over their windows
+    Wm = max(c[2] for c in cols_of)
+    cols_all = np.zeros((n2, Wm))
+    cols_all[:ns, :cols_of[0][2]] = cols_of[0][1]
+    cols_all[ns:, :cols_of[1][2]] = cols_of[1][1]
+    wst = np.concatenate([cols_of[0][0][e_pos], ns + cols_of[1][0][e_pos]], axis=1)
     u = np.concatenate([us, ua])
     vel = np.concatenate([vs, va])
     acc = np.concatenate([as_, aa])
+    # the residual lives in a zero-padded buffer so that a window reaching past the end of the
+    # stacked state reads zeros (a column's window is inside the state; the padding multiplies
+    # the zeros of the shorter windows)
+    rbuf = np.zeros(n2 + Wm)
+    r = rbuf[:n2]
+    rwin = np.lib.stride_tricks.sliding_window_view(rbuf, Wm)
+    xbuf = np.empty(2 * n2)
+    x_u, x_v = xbuf[:n2], xbuf[n2:]
     F = F0.copy()
     F_prev = F0.copy()
     tol, maxit = integration.newton_tolerance_n, integration.newton_max_iterations
@@ -316,22 +362,24 @@ def run_passage_3d(
     node_s, node_a = np.maximum(sym.rail_w, 0), ns + np.maximum(anti.rail_w, 0)
     half_s = 0.5 * track.rail_spacing_m
     nsl, nn = track.sleeper_x_m.size, track.node_x_m.size
-    # envelopes: the DOFs they need are gathered into a block of rows each step and reduced
-    # block by block (one gather per step instead of a dozen array operations)
+    # envelopes and monitors: the states of a block of steps are kept whole and reduced block
+    # by block (one copy per step instead of a dozen array operations)
     pick = np.concatenate([sl_s, sl_a, seat_s, seat_a, node_s, node_a])
-    nsl, nn = track.sleeper_x_m.size, track.node_x_m.size
+    vpick = np.concatenate([sl_s, sl_a, seat_s, seat_a])
     BLOCK = 256
     buf_u = np.zeros((BLOCK, pick.size))
-    buf_v = np.zeros((BLOCK, 4 * nsl))
+    buf_v = np.zeros((BLOCK, vpick.size))
     env: dict = {}
-    filled = [0]
+    filled = [0, 0]  # rows in the buffers, step of the first row
 
     def reduce_block():
-        m = filled[0]
+        m, s0 = filled
         if m == 0:
             return
         bu, bv = buf_u[:m], buf_v[:m]
         z, y = bu[:, :nsl], bu[:, nsl:2 * nsl]
+        mb_hist[s0:s0 + m] = z[:, mon]
+        mr_hist[s0:s0 + m] = y[:, mon] / half_s
         ws, wa = bu[:, 2 * nsl:3 * nsl], bu[:, 3 * nsl:4 * nsl]
         wsn, wan = bu[:, 4 * nsl:4 * nsl + nn] * node_ok, bu[:, 4 * nsl + nn:] * node_ok
         vz, vy, vws, vwa = (bv[:, k * nsl:(k + 1) * nsl] for k in range(4))
@@ -350,80 +398,74 @@ def run_passage_3d(
             env[key] = val if key not in env else fn(env[key], val)
         filled[0] = 0
 
-    gat = [(c[0], c[1], c[2], np.arange(c[2]), base) for c, base in zip(cols_of, (0, ns))]
-    vpick = np.concatenate([sl_s, sl_a, seat_s, seat_a])
-    mon_s, mon_a = sl_s[mon], sl_a[mon]
-    # contacts at the same offset (the two of a wheelset) share their interpolation
-    _, first, group = np.unique(offsets, return_index=True, return_inverse=True)
+    gloc = ct.gloc
 
     def record(step):
         F_hist[step] = F
-        w_hist[step] = np.einsum("kj,kj->k", dwt[step], u[didx[step]]) + ct.gloc[step] * F
+        w_hist[step] = Dm[step] @ u[ud[step]] + gloc[step] * F
         q_hist[step] = q
         i = filled[0]
+        if i == 0:
+            filled[1] = step
         buf_u[i] = u[pick]
         buf_v[i] = vel[vpick]
         filled[0] = i + 1
-        if filled[0] == BLOCK:
+        if i + 1 == BLOCK:
             reduce_block()
-        mb_hist[step] = u[mon_s]
-        mr_hist[step] = u[mon_a] / half_s
-
-    def contact_r(step, r):
-        """D^T A^-1 r at the contacts, from the windowed columns of each track."""
-        e = ct.edof[step, first].ravel()
-        sh = ct.shp[step, first]
-        out = None
-        for (win_lo, cols, W, arw, base), sg in zip(gat, (1.0, sigma)):
-            y = np.einsum("kw,kw->k", cols[e], r[base + win_lo[e][:, None] + arw])
-            part = np.einsum("kj,kj->k", sh, y.reshape(first.size, 4))[group]
-            out = part if out is None else out + sg * part
-        return out
 
     q = q.copy()
     record(0)
     status, fail_step, nit_total, nit_max = 0, -1, 0, 0
-    fload = np.zeros(2 * ns)
     eye = np.eye(nc)
     cut = 1.5 * CH
+    matvec = KC.dot
+    dpbtrs, dgesv = lapack.dpbtrs, lapack.dgesv
+    einsum, maximum, sqrt, absmax = np.einsum, np.maximum, np.sqrt, np.abs
+    a_al, a_up = -0.5 * al, 0.5 * opa
     for step in range(1, nt):
-        ut = u + dt * vel + (0.5 - be) * dt * dt * acc
-        vt = vel + (1 - ga) * dt * acc
-        r = -(KC @ np.concatenate([opa * ut - al * u, opa * vt - al * vel]))
-        np.add.at(r, didx[step - 1], (-0.5 * al) * dwt[step - 1] * F[:, None])
-        qt = q + dt * qd + (0.5 - be) * dt * dt * qdd
-        qdt = qd + (1 - ga) * dt * qdd
+        if step >= g_hi:
+            g_lo, g_hi = step, min(step + g_block, nt)
+            G_blk = _step_compliance(ct, cols_of, first, group, opa * bdt2, Gv, g_lo, g_hi)
+        k = step - g_lo
+        ut = u + dt * vel + c_pred * acc
+        vt = vel + c_vpred * acc
+        np.subtract(opa * ut, al * u, out=x_u)
+        np.subtract(opa * vt, al * vel, out=x_v)
+        np.negative(matvec(xbuf), out=r)
+        add_load(step - 1, a_al * F)
+        qt = q + dt * qd + c_pred * qdd
+        qdt = qd + c_vpred * qdd
         rv = gv - Cv @ (opa * qdt - al * qd) - Kv @ (opa * qt - al * q) + al * (CmT @ F)
         qs = Avinv @ rv
-        wstar = np.einsum("kj,kj->k", dwt[step], ut[didx[step]]) + bdt2 * contact_r(step, r)
+        # D^T A^-1 r at the contacts: one dot product per position and track
+        e = ud[step]
+        wstar = Dm[step] @ (ut[e] + bdt2 * einsum("kw,kw->k", cols_all[e], rwin[wst[step]]))
         dstar = Cm @ (qt + bdt2 * qs) - wstar + eta[step]
-        if step >= g_lo + G_blk.shape[0]:
-            g_lo = step
-            G_blk = _step_compliance(ct, cols_of, opa * bdt2, Gv, step, min(step + g_block, nt))
-        G = G_blk[step - g_lo]
+        G = G_blk[k]
         # Newton on F = C_H max(d* - G F, 0)^1.5 (the 2D law, numpy_loop.hertz_newton), from
         # the forces extrapolated from the last two steps
-        Fn = np.maximum(2.0 * F - F_prev, 0.0)
+        Fn = maximum(2.0 * F - F_prev, 0.0)
         for it in range(1, maxit + 1):
-            dl = np.maximum(dstar - G @ Fn, 0.0)
-            sq = np.sqrt(dl)
-            dF = lapack.dgesv(cut * sq[:, None] * G + eye, CH * dl * sq - Fn)[2]
-            Fn = np.maximum(Fn + dF, 0.0)
-            if np.max(np.abs(dF)) <= tol:
+            dl = maximum(dstar - G @ Fn, 0.0)
+            sq = sqrt(dl)
+            dF = dgesv(cut * sq[:, None] * G + eye, CH * dl * sq - Fn)[2]
+            Fn = maximum(Fn + dF, 0.0)
+            if absmax(dF).max() <= tol:
                 break
         else:
             status, fail_step = 1, step
             break
         nit_total += it
-        nit_max = max(nit_max, it)
+        if it > nit_max:
+            nit_max = it
         F_prev, F = F, Fn
-        np.add.at(r, didx[step], (0.5 * opa) * dwt[step] * F[:, None])
-        acc = lapack.dpbtrs(U_ab, r, lower=0)[0]
+        add_load(step, a_up * F)
+        acc = dpbtrs(U_ab, r, lower=0)[0]
         u = ut + bdt2 * acc
-        vel = vt + ga * dt * acc
+        vel = vt + c_v * acc
         qdd = qs - opa * (AvC @ F)
         q = qt + bdt2 * qdd
-        qd = qdt + ga * dt * qdd
+        qd = qdt + c_v * qdd
         record(step)
     reduce_block()
     wall = time.perf_counter() - t_start
