@@ -763,3 +763,37 @@ static struct PyModuleDef kernel_module = {
 };
 
 PyMODINIT_FUNC PyInit__kernel(void) { return PyModule_Create(&kernel_module); }
+
+/*
+ * A_t x = r in place with the split factor alone: the banded solve of the 3D passage
+ * (track_twin.core.passage3d), which runs its step in numpy and calls this through ctypes
+ * once per decoupled track and step.  P needs n, bw, m, n2 and the factor fields only; w is a
+ * work vector of n + 4 bw doubles.  Subnormals are flushed to zero as in tt_passage (the far
+ * field decays below 1e-308 and would be computed ~100x slower).  Returns 0, or -1 for a
+ * bandwidth without a fast path (the caller then uses LAPACK).
+ */
+int tt_split_solve(const Problem *P, double *r, double *w)
+{
+    if (P->bw != 5 && P->bw != 4) return -1;
+#ifdef TT_HAVE_MXCSR
+    const unsigned int mxcsr = _mm_getcsr();
+    _mm_setcsr(mxcsr | 0x8040);
+#endif
+    split_solve(P, r, w, w + P->m + 2 * P->bw);
+#ifdef TT_HAVE_MXCSR
+    _mm_setcsr(mxcsr);
+#endif
+    return 0;
+}
+
+/*
+ * The contact Newton of one step alone (contact_newton: the 2D law F = C_H max(d* - G F, 0)^1.5
+ * on P->nw contacts, P->CH, P->tol, P->maxit), F in/out, for the 3D passage's numpy step.
+ * Returns 1 when converged, 0 when not, -2 when nw > MAXW; *it_out the iterations.
+ */
+int tt_contact_newton(const Problem *P, double *F, const double *G, const double *dstar, int *it_out)
+{
+    double J[MAXW * MAXW], R[MAXW];
+    if (P->nw > MAXW || P->nw < 1) return -2;
+    return contact_newton(P, F, G, dstar, J, R, it_out);
+}

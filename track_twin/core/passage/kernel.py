@@ -18,7 +18,8 @@ from .numpy_loop import alloc_out
 if TYPE_CHECKING:
     from .problem import Problem
 
-__all__ = ["NO_KERNEL_ENV", "kernel_available", "kernel_expected", "available", "run"]
+__all__ = ["NO_KERNEL_ENV", "kernel_available", "kernel_expected", "available", "run", "split_solver",
+           "contact_newton"]
 
 _dp = ctypes.POINTER(ctypes.c_double)
 _ip = ctypes.POINTER(ctypes.c_int)
@@ -78,6 +79,12 @@ def _load_kernel():
         return None  # layout mismatch: a stale build; the numpy loop is used instead
     lib.tt_passage.argtypes = [ctypes.POINTER(_CProblem), ctypes.POINTER(_COutput)]
     lib.tt_passage.restype = ctypes.c_int
+    if hasattr(lib, "tt_split_solve"):
+        lib.tt_split_solve.argtypes = [ctypes.POINTER(_CProblem), _dp, _dp]
+        lib.tt_split_solve.restype = ctypes.c_int
+    if hasattr(lib, "tt_contact_newton"):
+        lib.tt_contact_newton.argtypes = [ctypes.POINTER(_CProblem)] + [ctypes.c_void_p] * 4
+        lib.tt_contact_newton.restype = ctypes.c_int
     return lib
 
 
@@ -290,3 +297,66 @@ def run(P: Problem, void_m: np.ndarray | None = None) -> dict:
 
 # --------------------------------------------------------------------------------------------
 # public entry points
+
+
+def split_solver(track, factors, r: np.ndarray):
+    """The kernel's banded solve of :math:`A_t x = r`, in place on the float64 vector ``r``
+    (n_dof,): returns a function of no argument that overwrites ``r`` with
+    :math:`A_t^{-1} r`, or None when the kernel (or its ``tt_split_solve``) is not built or
+    the bandwidth has no fast path — the caller then uses LAPACK (``dpbtrs``).
+
+    The factor is the split L D L^T of the 2D kernel (:func:`_split_layout`, cached in the
+    track's :class:`~.factors.StepFactors`); the solve agrees with LAPACK's Cholesky solve to
+    round-off (~1e-15 relative).  ``r`` must stay alive and in place while the function is used.
+    """
+    lib = _KERNEL
+    bw = track.half_bandwidth
+    if lib is None or not hasattr(lib, "tt_split_solve") or bw not in (4, 5):
+        return None
+    if not (r.dtype == np.float64 and r.flags.c_contiguous and r.shape == (track.n_dof,)):
+        raise ValueError("split_solver needs a contiguous float64 vector of the track's DOFs")
+    if factors.split is None:
+        factors.split = _split_layout(factors.A_t, bw)
+    split = factors.split
+    keep = [r]
+
+    def dptr(x):
+        x = np.ascontiguousarray(x, dtype=np.float64)
+        keep.append(x)
+        return x.ctypes.data_as(_dp)
+
+    prob = _CProblem(n=track.n_dof, bw=bw, m=split["m"], n2=split["n2"],
+                     **{k: dptr(v) for k, v in split.items() if k not in ("m", "n2")})
+    work = np.zeros(track.n_dof + 4 * bw)
+    keep.append(work)
+    pp, rp, wp = ctypes.byref(prob), r.ctypes.data_as(_dp), work.ctypes.data_as(_dp)
+    call = lib.tt_split_solve
+
+    def solve() -> None:
+        call(pp, rp, wp)
+
+    solve.keep = (keep, prob)  # the arrays and the struct live as long as the function
+    return solve
+
+
+def contact_newton(n_contacts: int, CH: float, tol: float, maxit: int):
+    """The kernel's contact Newton of one step (the 2D law and iteration of
+    :func:`.numpy_loop.hertz_newton`, Gaussian elimination with partial pivoting for the
+    small solve), or None when it is not built.
+
+    Returns ``newton(F, G, dstar) -> (converged, iterations)``: ``F`` (n,) float64 in/out
+    (start in, solution out), ``G`` (n, n) and ``dstar`` (n,) C-contiguous float64.
+    """
+    lib = _KERNEL
+    if lib is None or not hasattr(lib, "tt_contact_newton") or not 1 <= n_contacts <= 128:
+        return None
+    prob = _CProblem(nw=n_contacts, CH=float(CH), tol=float(tol), maxit=int(maxit))
+    it = ctypes.c_int(0)
+    pp, pit, call = ctypes.byref(prob), ctypes.addressof(it), lib.tt_contact_newton
+
+    def newton(F: np.ndarray, G: np.ndarray, dstar: np.ndarray) -> tuple[bool, int]:
+        ok = call(pp, F.ctypes.data, G.ctypes.data, dstar.ctypes.data, pit)
+        return ok == 1, it.value
+
+    newton.keep = prob
+    return newton

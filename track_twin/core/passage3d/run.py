@@ -12,6 +12,7 @@ from ..integrator import IntegrationConfig, hht_coefficients
 from ..limits import MAX_PASSAGE_STEPS, check_count
 from ..passage.config import PassageConfig
 from ..passage.factors import step_factors
+from ..passage.kernel import contact_newton, split_solver
 from ..passage.problem import monitor_sleepers, run_in
 from ..passage.start import moving_start, ramp
 from ..track3d import Track3D, rail_sign
@@ -121,7 +122,7 @@ def _step_compliance(ct: _Contacts, cols_of, first: np.ndarray, group: np.ndarra
     out = scale * (Gv[None] + 0.5 * (H[0] + ss[None] * H[1]))
     idx = np.arange(nc)
     out[:, idx, idx] += ct.gloc[lo:hi]
-    return out
+    return np.ascontiguousarray(out)  # each step's G is handed to the kernel's Newton as (nc, nc)
 
 
 def _static_pose(vehicle: Vehicle3DModel, F: np.ndarray, wheel_w: np.ndarray) -> np.ndarray:
@@ -334,20 +335,39 @@ def run_passage_3d(
     cols_all[:ns, :cols_of[0][2]] = cols_of[0][1]
     cols_all[ns:, :cols_of[1][2]] = cols_of[1][1]
     wst = np.concatenate([cols_of[0][0][e_pos], ns + cols_of[1][0][e_pos]], axis=1)
-    u = np.concatenate([us, ua])
-    vel = np.concatenate([vs, va])
-    acc = np.concatenate([as_, aa])
+    # the state of the stacked tracks and of the vehicle as rows (displacement, velocity,
+    # acceleration): each Newmark predictor and the HHT combination of the residual is one
+    # small matrix product over the rows
+    S = np.stack([np.concatenate([us, ua]), np.concatenate([vs, va]), np.concatenate([as_, aa])])
+    Y = np.stack([q, qd, qdd])
+    T_pred = np.array([[1.0, dt, c_pred], [0.0, 1.0, c_vpred]])  # rows -> (u~, v~)
+    # (1+a) u~ - a u and (1+a) v~ - a v, the arguments of K and C in the HHT residual
+    T_hht = np.array([[1.0, opa * dt, opa * c_pred], [0.0, 1.0, opa * c_vpred]])
+    c_upd = np.array([[bdt2], [c_v]])
+    St, Yt = np.empty((2, n2)), np.empty((2, vehicle.n_dofs))
+    Yx = np.empty((2, vehicle.n_dofs))
+    # vehicle predictor: A_v qs = g - K ((1+a) q~ - a q) - C ((1+a) qd~ - a qd) + a C_m^T F
+    B_pred = Avinv @ np.hstack([Kv, Cv, -al * CmT])
+    qs_g = Avinv @ gv
     # the residual lives in a zero-padded buffer so that a window reaching past the end of the
     # stacked state reads zeros (a column's window is inside the state; the padding multiplies
     # the zeros of the shorter windows)
     rbuf = np.zeros(n2 + Wm)
     r = rbuf[:n2]
     rwin = np.lib.stride_tricks.sliding_window_view(rbuf, Wm)
-    xbuf = np.empty(2 * n2)
-    x_u, x_v = xbuf[:n2], xbuf[n2:]
+    # the correction's banded solve: the compiled kernel's split factor of each track, in
+    # place on r, where it is built (LAPACK's Cholesky solve on both tracks at once otherwise;
+    # the two agree to round-off)
+    solvers = [split_solver(tr, f, r[b:b + ns]) for tr, f, b in zip((sym, anti), fac, (0, ns))]
+    if any(s is None for s in solvers):
+        solvers = None
+    xbuf = np.empty((2, n2))
+    xflat = xbuf.reshape(-1)
     F = F0.copy()
     F_prev = F0.copy()
     tol, maxit = integration.newton_tolerance_n, integration.newton_max_iterations
+    # the contact Newton in the compiled kernel where it is built (the same iteration)
+    newton = contact_newton(nc, CH, tol, maxit)
     F_hist = np.zeros((nt, nc))
     w_hist = np.zeros((nt, nc))
     q_hist = np.zeros((nt, vehicle.n_dofs))
@@ -402,18 +422,17 @@ def run_passage_3d(
 
     def record(step):
         F_hist[step] = F
-        w_hist[step] = Dm[step] @ u[ud[step]] + gloc[step] * F
-        q_hist[step] = q
+        w_hist[step] = Dm[step] @ S[0, ud[step]] + gloc[step] * F
+        q_hist[step] = Y[0]
         i = filled[0]
         if i == 0:
             filled[1] = step
-        buf_u[i] = u[pick]
-        buf_v[i] = vel[vpick]
+        buf_u[i] = S[0, pick]
+        buf_v[i] = S[1, vpick]
         filled[0] = i + 1
         if i + 1 == BLOCK:
             reduce_block()
 
-    q = q.copy()
     record(0)
     status, fail_step, nit_total, nit_max = 0, -1, 0, 0
     eye = np.eye(nc)
@@ -421,51 +440,62 @@ def run_passage_3d(
     matvec = KC.dot
     dpbtrs, dgesv = lapack.dpbtrs, lapack.dgesv
     einsum, maximum, sqrt, absmax = np.einsum, np.maximum, np.sqrt, np.abs
+    matmul, concatenate = np.matmul, np.concatenate
     a_al, a_up = -0.5 * al, 0.5 * opa
     for step in range(1, nt):
         if step >= g_hi:
             g_lo, g_hi = step, min(step + g_block, nt)
             G_blk = _step_compliance(ct, cols_of, first, group, opa * bdt2, Gv, g_lo, g_hi)
         k = step - g_lo
-        ut = u + dt * vel + c_pred * acc
-        vt = vel + c_vpred * acc
-        np.subtract(opa * ut, al * u, out=x_u)
-        np.subtract(opa * vt, al * vel, out=x_v)
-        np.negative(matvec(xbuf), out=r)
+        matmul(T_pred, S, out=St)
+        matmul(T_hht, S, out=xbuf)
+        np.negative(matvec(xflat), out=r)
         add_load(step - 1, a_al * F)
-        qt = q + dt * qd + c_pred * qdd
-        qdt = qd + c_vpred * qdd
-        rv = gv - Cv @ (opa * qdt - al * qd) - Kv @ (opa * qt - al * q) + al * (CmT @ F)
-        qs = Avinv @ rv
+        matmul(T_pred, Y, out=Yt)
+        matmul(T_hht, Y, out=Yx)
+        qs = qs_g - B_pred @ concatenate((Yx[0], Yx[1], F))
         # D^T A^-1 r at the contacts: one dot product per position and track
         e = ud[step]
-        wstar = Dm[step] @ (ut[e] + bdt2 * einsum("kw,kw->k", cols_all[e], rwin[wst[step]]))
-        dstar = Cm @ (qt + bdt2 * qs) - wstar + eta[step]
+        wstar = Dm[step] @ (St[0, e] + bdt2 * einsum("kw,kw->k", cols_all[e], rwin[wst[step]]))
+        dstar = Cm @ (Yt[0] + bdt2 * qs) - wstar + eta[step]
         G = G_blk[k]
         # Newton on F = C_H max(d* - G F, 0)^1.5 (the 2D law, numpy_loop.hertz_newton), from
         # the forces extrapolated from the last two steps
         Fn = maximum(2.0 * F - F_prev, 0.0)
-        for it in range(1, maxit + 1):
-            dl = maximum(dstar - G @ Fn, 0.0)
-            sq = sqrt(dl)
-            dF = dgesv(cut * sq[:, None] * G + eye, CH * dl * sq - Fn)[2]
-            Fn = maximum(Fn + dF, 0.0)
-            if absmax(dF).max() <= tol:
+        if newton is not None:  # the compiled kernel's Newton, the same iteration
+            ok, it = newton(Fn, G, dstar)
+            if not ok:
+                status, fail_step = 1, step
                 break
         else:
-            status, fail_step = 1, step
-            break
+            for it in range(1, maxit + 1):
+                dl = maximum(dstar - G @ Fn, 0.0)
+                sq = sqrt(dl)
+                dF = dgesv(cut * sq[:, None] * G + eye, CH * dl * sq - Fn)[2]
+                Fn = maximum(Fn + dF, 0.0)
+                if absmax(dF).max() <= tol:
+                    break
+            else:
+                status, fail_step = 1, step
+                break
         nit_total += it
         if it > nit_max:
             nit_max = it
         F_prev, F = F, Fn
         add_load(step, a_up * F)
-        acc = dpbtrs(U_ab, r, lower=0)[0]
-        u = ut + bdt2 * acc
-        vel = vt + c_v * acc
+        if solvers is None:
+            acc = dpbtrs(U_ab, r, lower=0)[0]
+        else:
+            solvers[0]()
+            solvers[1]()
+            acc = r
+        np.multiply(c_upd, acc, out=S[:2])
+        S[:2] += St
+        S[2] = acc
         qdd = qs - opa * (AvC @ F)
-        q = qt + bdt2 * qdd
-        qd = qdt + c_v * qdd
+        np.multiply(c_upd, qdd, out=Y[:2])
+        Y[:2] += Yt
+        Y[2] = qdd
         record(step)
     reduce_block()
     wall = time.perf_counter() - t_start
@@ -486,5 +516,6 @@ def run_passage_3d(
         monitor_bounce_m=mb_hist[sl], monitor_roll_rad=mr_hist[sl], success=status == 0,
         message=msg, steps=done, newton_iterations_mean=nit_total / max(done, 1),
         newton_iterations_max=nit_max, backend="numpy-3d", wall_time_s=wall,
-        final_state={"u": u, "v": vel, "a": acc, "q": q, "qd": qd, "qdd": qdd, "F": F},
+        final_state={"u": S[0].copy(), "v": S[1].copy(), "a": S[2].copy(), "q": Y[0].copy(),
+                     "qd": Y[1].copy(), "qdd": Y[2].copy(), "F": F},
     )
