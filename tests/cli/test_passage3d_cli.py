@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from track_twin.cli import main
+from track_twin.core.passage import kernel_available
 from track_twin.field.survey import Survey, write_survey_csv
 
 SHORT = "track:\n  length_m: 42.0\npassage:\n  start_x_m: 10.0\n  end_x_m: 32.0\n  monitor_x_m: [20.0]\n"
@@ -35,7 +36,7 @@ def test_passage_3d_generated_rails_differ(capsys, cfg, tmp_path):
                         "--generated", "--config", cfg, "--json", "--plot", str(tmp_path / "p.png"))
     assert rc == 0, err
     d = json.loads(out)
-    assert d["model"] == "3d" and d["contacts"] == 4 and d["backend"] == "numpy-3d"
+    assert d["model"] == "3d" and d["contacts"] == 4 and d["backend"] == ("numpy-3d+kernel" if kernel_available() else "numpy-3d")
     assert d["left"]["max_contact_force_n"] != d["right"]["max_contact_force_n"]
     assert d["max_abs_sleeper_roll_rad"] > 0
     assert len(d["per_sleeper"]["roll_max_rad"]) == 71

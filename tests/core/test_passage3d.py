@@ -9,7 +9,7 @@ import scipy.linalg as sla
 from scipy.optimize import fsolve
 
 from track_twin.core.errors import ConfigError, InputError
-from track_twin.core.passage import PassageConfig
+from track_twin.core.passage import PassageConfig, kernel_available
 from track_twin.core.profile import Profile
 from track_twin.core.track3d import Track3D
 from track_twin.core.vehicles.extruded import HALF_SPACING_M, ROLL_GYRATION_M, extrude
@@ -248,3 +248,110 @@ def test_ice3_3d_on_identical_rails_gives_the_2d_half_vehicle_forces(half_vehicl
     assert r2.dynamic_amplification > 1.3
     for rail in (0, 1):
         assert np.max(np.abs(F3[:, rail::2] - F2)) < 1e-5 * peak
+
+
+def _cross_level(s):
+    """The fixture's profile on the left rail, the same shifted by 1.3 m on the right (a
+    cross-level with the profile's spectrum)."""
+    x = s.profile.x_m
+    return s.profile, Profile(x, np.interp(x + 1.3, x, s.profile.level_m))
+
+
+# The 3D ICE3 car over the fixture's 30 m at 360 km/h with the cross-level of _cross_level,
+# from the loop as it was before it was restructured for speed (per-step gathers, np.add.at,
+# LAPACK solve and the numpy Newton); the restructured loop gives them to ~1e-14 relative.
+FROZEN_ICE3_CROSS_LEVEL = {
+    "steps": 1012,
+    "max_force_n": [125673.03378867153, 160309.17199858732, 105929.45829771459, 153103.26236356396,
+                    222733.18462905145, 232361.20715498895, 209609.73215382497, 192390.22443237648],
+    "last_force_n": [67100.32474956963, 47063.39782016585, 86968.525605752, 70938.69391729645,
+                     106099.9972982587, 94582.65060853619, 193249.69108116505, 0.0],
+    "max_seat_deflection_m": [0.00237312434746306, 0.00231100337143635],
+    "max_rail_seat_load_n": [78803.45843797085, 85431.84245249872],
+    "sleeper_roll_max_min_rad": [0.0018910420854867695, -0.0014812211534349484],
+    "monitor_bounce_last_m": -5.317421351634962e-05,
+    "monitor_roll_max_rad": 0.00012580691251075677,
+}
+
+
+def test_ice3_3d_cross_level_keeps_its_reference_numbers(half_vehicle):
+    """Every kind of output (forces per contact, seat and rail-seat envelopes per rail, roll,
+    monitor) against the numbers frozen from the previous implementation of the loop.  The
+    restructuring changes only the order of floating-point sums: measured 2e-14 relative; held
+    at 1e-10 (room for another BLAS), and a contact force that left the rail stays exactly 0."""
+    s = half_vehicle
+    r = run_passage_3d(Track3D(s.track.config), load_vehicle_3d("ice3-3d"), passage=s.passage,
+                       integration=s.integration, hertz_coefficient=s.hertz_coefficient,
+                       irregularity=_cross_level(s))
+    ref = FROZEN_ICE3_CROSS_LEVEL
+    assert r.success and r.steps == ref["steps"]
+    rel = dict(rtol=1e-10, atol=0.0)
+    assert np.allclose(np.max(r.contact_force_n, axis=0), ref["max_force_n"], **rel)
+    assert np.allclose(r.contact_force_n[-1], ref["last_force_n"], **rel)
+    assert r.contact_force_n[-1, -1] == 0.0  # the last wheel is off the rail at the end
+    assert np.allclose(np.max(r.seat_deflection_max_m, axis=1), ref["max_seat_deflection_m"], **rel)
+    assert np.allclose(np.max(r.rail_seat_load_max_n, axis=1), ref["max_rail_seat_load_n"], **rel)
+    assert np.allclose([np.max(r.sleeper_roll_max_rad), np.min(r.sleeper_roll_min_rad)],
+                       ref["sleeper_roll_max_min_rad"], **rel)
+    assert r.monitor_bounce_m[-1, 0] == pytest.approx(ref["monitor_bounce_last_m"], rel=1e-10, abs=0)
+    assert np.max(r.monitor_roll_rad) == pytest.approx(ref["monitor_roll_max_rad"], rel=1e-10, abs=0)
+
+
+@pytest.mark.skipif(not kernel_available(), reason="the compiled kernel is not built")
+def test_kernel_solve_and_newton_give_the_lapack_and_numpy_results(half_vehicle, monkeypatch):
+    """The loop with the kernel's banded solve and contact Newton against the same loop with
+    LAPACK's Cholesky solve and the numpy Newton (what runs without the kernel): every output
+    within 1e-12 of its peak (two solvers of the same equations: round-off only)."""
+    import dataclasses
+
+    import track_twin.core.passage3d.run as run3d
+
+    s = half_vehicle
+    kw = dict(passage=s.passage, integration=s.integration, hertz_coefficient=s.hertz_coefficient,
+              irregularity=_cross_level(s))
+    t3, v3 = Track3D(s.track.config), load_vehicle_3d("ice3-3d")
+    a = run_passage_3d(t3, v3, **kw)
+    monkeypatch.setattr(run3d, "split_solver", lambda *args: None)
+    monkeypatch.setattr(run3d, "contact_newton", lambda *args: None)
+    b = run_passage_3d(t3, v3, **kw)
+    assert (a.backend, b.backend) == ("numpy-3d+kernel", "numpy-3d")
+    assert a.newton_iterations_max == b.newton_iterations_max
+    assert a.newton_iterations_mean == b.newton_iterations_mean
+    for f in dataclasses.fields(a):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(x, np.ndarray) and x.dtype.kind == "f" and x.size:
+            assert np.max(np.abs(x - y)) <= 1e-12 * np.max(np.abs(x)), f.name
+
+
+@pytest.mark.skipif(not kernel_available(), reason="the compiled kernel is not built")
+def test_kernel_pieces_against_lapack_and_numpy():
+    """tt_split_solve against LAPACK's banded Cholesky solve on both decoupled tracks (1e-13
+    relative: the same factorisation in another order), tt_contact_newton against the numpy
+    Newton of the 2D law on a coupled 8-contact system (1e-9 N: both stop at the 1e-6 N
+    step tolerance from the same iterates)."""
+    from types import SimpleNamespace
+
+    from scipy.linalg import cho_solve_banded
+
+    from track_twin.core.passage.factors import step_factors
+    from track_twin.core.passage.kernel import contact_newton, split_solver
+    from track_twin.core.passage.numpy_loop import hertz_newton
+
+    t3 = Track3D()
+    rng = np.random.default_rng(3)
+    for tr in (t3.symmetric, t3.antisymmetric):
+        f = step_factors(tr, 1e-4, -0.1)
+        r = rng.standard_normal(tr.n_dof)
+        ref = cho_solve_banded((f.U_ab, False), r)
+        solve = split_solver(tr, f, r)
+        solve()
+        assert np.max(np.abs(r - ref)) < 1e-13 * np.max(np.abs(ref))
+    nc, CH = 8, 9.4e10
+    A = rng.random((nc, nc)) * 3e-6
+    G = np.ascontiguousarray(A @ A.T * 1e-4 + np.eye(nc) * 5e-9)
+    dstar = 8e-5 + rng.random(nc) * 4e-5
+    F = np.full(nc, 8e4)
+    ok, it = contact_newton(nc, CH, 1e-6, 30)(F, G, dstar)
+    F_np, it_np, ok_np = hertz_newton(SimpleNamespace(CH=CH, tol=1e-6, maxit=30), dstar, G, np.full(nc, 8e4))
+    assert ok and ok_np and it == it_np > 1 and np.max(np.abs(F - F_np)) < 1e-9
+    assert np.all(F > 0) and np.max(np.abs(F - CH * np.maximum(dstar - G @ F, 0) ** 1.5)) < 1e-6

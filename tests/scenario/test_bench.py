@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 from track_twin.cli import main
+from track_twin.core.passage import kernel_available
 
 
 def test_bench_quick_prints_every_case(capsys):
@@ -22,7 +23,7 @@ def test_bench_quick_prints_every_case(capsys):
     assert out["train"]["wheels"] == 32
     p3 = out["passage_3d"]
     assert p3["contacts"] == 8 and p3["steps"] > 0 and p3["ratio_3d_over_2d"] > 0
-    assert p3["backend_3d"] == "numpy-3d"
+    assert p3["backend_3d"] == ("numpy-3d+kernel" if kernel_available() else "numpy-3d")
     assert out["prediction"]["iterations"] == 2 and out["prediction"]["load_cycles"] == 1e5
     v = out["voids"]
     # a void-free track takes today's path (timed, not asserted); one void runs in the kernel

@@ -361,13 +361,14 @@ def run_passage_3d(
     solvers = [split_solver(tr, f, r[b:b + ns]) for tr, f, b in zip((sym, anti), fac, (0, ns))]
     if any(s is None for s in solvers):
         solvers = None
+
     xbuf = np.empty((2, n2))
     xflat = xbuf.reshape(-1)
     F = F0.copy()
     F_prev = F0.copy()
     tol, maxit = integration.newton_tolerance_n, integration.newton_max_iterations
     # the contact Newton in the compiled kernel where it is built (the same iteration)
-    newton = contact_newton(nc, CH, tol, maxit)
+    newton = contact_newton(nc, CH, tol, maxit) if solvers is not None else None
     F_hist = np.zeros((nt, nc))
     w_hist = np.zeros((nt, nc))
     q_hist = np.zeros((nt, vehicle.n_dofs))
@@ -515,7 +516,8 @@ def run_passage_3d(
         node_x_m=track.node_x_m, rail_deflection_max_m=env["w_max"], monitor_sleepers=mon,
         monitor_bounce_m=mb_hist[sl], monitor_roll_rad=mr_hist[sl], success=status == 0,
         message=msg, steps=done, newton_iterations_mean=nit_total / max(done, 1),
-        newton_iterations_max=nit_max, backend="numpy-3d", wall_time_s=wall,
+        newton_iterations_max=nit_max, backend="numpy-3d" if solvers is None else "numpy-3d+kernel",
+        wall_time_s=wall,
         final_state={"u": S[0].copy(), "v": S[1].copy(), "a": S[2].copy(), "q": Y[0].copy(),
                      "qd": Y[1].copy(), "qdd": Y[2].copy(), "F": F},
     )
