@@ -326,7 +326,8 @@ def test_kernel_solve_and_newton_give_the_lapack_and_numpy_results(half_vehicle,
 @pytest.mark.skipif(not kernel_available(), reason="the compiled kernel is not built")
 def test_kernel_pieces_against_lapack_and_numpy():
     """tt_split_solve against LAPACK's banded Cholesky solve on both decoupled tracks (1e-13
-    relative: the same factorisation in another order), tt_contact_newton against the numpy
+    relative: the same factorisation in another order), tt_track_residual against the sparse
+    -(K zk + C zc) (1e-13 of the largest term), tt_contact_newton against the numpy
     Newton of the 2D law on a coupled 8-contact system (1e-9 N: both stop at the 1e-6 N
     step tolerance from the same iterates)."""
     from types import SimpleNamespace
@@ -334,7 +335,7 @@ def test_kernel_pieces_against_lapack_and_numpy():
     from scipy.linalg import cho_solve_banded
 
     from track_twin.core.passage.factors import step_factors
-    from track_twin.core.passage.kernel import contact_newton, split_solver
+    from track_twin.core.passage.kernel import contact_newton, split_solver, track_residual
     from track_twin.core.passage.numpy_loop import hertz_newton
 
     t3 = Track3D()
@@ -346,6 +347,11 @@ def test_kernel_pieces_against_lapack_and_numpy():
         solve = split_solver(tr, f, r)
         solve()
         assert np.max(np.abs(r - ref)) < 1e-13 * np.max(np.abs(ref))
+        zk, zc, out = rng.standard_normal(tr.n_dof), rng.standard_normal(tr.n_dof), np.zeros(tr.n_dof)
+        track_residual(tr, zk, zc, out)()
+        ref = -(tr.K @ zk + tr.C @ zc)
+        assert np.max(np.abs(out - ref)) < 1e-13 * np.max(np.abs(tr.K @ zk))
+        assert np.max(np.abs(tr.C @ zc)) > 1e-6 * np.max(np.abs(tr.K @ zk))  # damping in the check
     nc, CH = 8, 9.4e10
     A = rng.random((nc, nc)) * 3e-6
     G = np.ascontiguousarray(A @ A.T * 1e-4 + np.eye(nc) * 5e-9)

@@ -797,3 +797,23 @@ int tt_contact_newton(const Problem *P, double *F, const double *G, const double
     if (P->nw > MAXW || P->nw < 1) return -2;
     return contact_newton(P, F, G, dstar, J, R, it_out);
 }
+
+/*
+ * r = -(K zk + C zc) for one track (K by its 2bw+1 diagonals as in k_matvec, C as triplets),
+ * on unpadded vectors (the diagonal loop is clipped at the ends): the HHT residual of the 3D
+ * passage's numpy step, one call per decoupled track.  Returns 0.
+ */
+int tt_track_residual(const Problem *P, const double *zk, const double *zc, double *r)
+{
+    const int n = P->n, bw = P->bw;
+    const double *restrict Kd = P->Kd;
+    for (int i = 0; i < n; ++i) {
+        const int d0 = i < bw ? bw - i : 0;                       /* column i + d - bw >= 0 */
+        const int d1 = i + bw > n - 1 ? n - 1 - i + bw : 2 * bw;  /* column <= n - 1 */
+        double s = 0.0;
+        for (int d = d0; d <= d1; ++d) s += Kd[(size_t)d * n + i] * zk[i + d - bw];
+        r[i] = -s;
+    }
+    c_submul(P->cnnz, P->ci, P->cj, P->cv, zc, r);
+    return 0;
+}

@@ -19,7 +19,7 @@ if TYPE_CHECKING:
     from .problem import Problem
 
 __all__ = ["NO_KERNEL_ENV", "kernel_available", "kernel_expected", "available", "run", "split_solver",
-           "contact_newton"]
+           "contact_newton", "track_residual"]
 
 _dp = ctypes.POINTER(ctypes.c_double)
 _ip = ctypes.POINTER(ctypes.c_int)
@@ -82,6 +82,9 @@ def _load_kernel():
     if hasattr(lib, "tt_split_solve"):
         lib.tt_split_solve.argtypes = [ctypes.POINTER(_CProblem), _dp, _dp]
         lib.tt_split_solve.restype = ctypes.c_int
+    if hasattr(lib, "tt_track_residual"):
+        lib.tt_track_residual.argtypes = [ctypes.POINTER(_CProblem), _dp, _dp, _dp]
+        lib.tt_track_residual.restype = ctypes.c_int
     if hasattr(lib, "tt_contact_newton"):
         lib.tt_contact_newton.argtypes = [ctypes.POINTER(_CProblem)] + [ctypes.c_void_p] * 4
         lib.tt_contact_newton.restype = ctypes.c_int
@@ -360,3 +363,40 @@ def contact_newton(n_contacts: int, CH: float, tol: float, maxit: int):
 
     newton.keep = prob
     return newton
+
+
+def track_residual(track, zk: np.ndarray, zc: np.ndarray, r: np.ndarray):
+    """The kernel's :math:`r = -(K z_k + C z_c)` of ``track`` on the float64 vectors ``zk``,
+    ``zc`` and ``r`` (n_dof,), in place: returns a function of no argument that overwrites
+    ``r`` from the current ``zk`` and ``zc``, or None when the kernel (or its
+    ``tt_track_residual``) is not built.  Agrees with the sparse product to round-off.
+    The three vectors must stay alive and in place while the function is used.
+    """
+    lib = _KERNEL
+    if lib is None or not hasattr(lib, "tt_track_residual"):
+        return None
+    n, bw = track.n_dof, track.half_bandwidth
+    for x in (zk, zc, r):
+        if not (x.dtype == np.float64 and x.flags.c_contiguous and x.shape == (n,)):
+            raise ValueError("track_residual needs contiguous float64 vectors of the track's DOFs")
+    keep = [zk, zc, r]
+
+    def ptr(x, kind):
+        x = np.ascontiguousarray(x, dtype=kind)
+        if x.size == 0:
+            x = np.zeros(1, dtype=kind)
+        keep.append(x)
+        return x.ctypes.data_as(_dp if kind == np.float64 else _ip)
+
+    Ccoo = track.C.tocoo()
+    prob = _CProblem(n=n, bw=bw, Kd=ptr(_diagonals(track.banded(track.K), bw), np.float64),
+                     cnnz=Ccoo.nnz, ci=ptr(Ccoo.row, np.int32), cj=ptr(Ccoo.col, np.int32),
+                     cv=ptr(Ccoo.data, np.float64))
+    pp, call = ctypes.byref(prob), lib.tt_track_residual
+    zp, cp, rp = (x.ctypes.data_as(_dp) for x in (zk, zc, r))
+
+    def residual() -> None:
+        call(pp, zp, cp, rp)
+
+    residual.keep = (keep, prob)
+    return residual

@@ -12,7 +12,7 @@ from ..integrator import IntegrationConfig, hht_coefficients
 from ..limits import MAX_PASSAGE_STEPS, check_count
 from ..passage.config import PassageConfig
 from ..passage.factors import step_factors
-from ..passage.kernel import contact_newton, split_solver
+from ..passage.kernel import contact_newton, split_solver, track_residual
 from ..passage.problem import monitor_sleepers, run_in
 from ..passage.start import moving_start, ramp
 from ..track3d import Track3D, rail_sign
@@ -364,13 +364,21 @@ def run_passage_3d(
 
     xbuf = np.empty((2, n2))
     xflat = xbuf.reshape(-1)
+    # the HHT residual -(K x_u + C x_v) of each track in the kernel with its solve (the sparse
+    # product otherwise)
+    residuals = None
+    if solvers is not None:
+        residuals = [track_residual(tr, xbuf[0, b:b + ns], xbuf[1, b:b + ns], r[b:b + ns])
+                     for tr, b in zip((sym, anti), (0, ns))]
+        if any(f is None for f in residuals):
+            residuals = None
     F = F0.copy()
     F_prev = F0.copy()
     tol, maxit = integration.newton_tolerance_n, integration.newton_max_iterations
     # the contact Newton in the compiled kernel where it is built (the same iteration)
     newton = contact_newton(nc, CH, tol, maxit) if solvers is not None else None
     F_hist = np.zeros((nt, nc))
-    w_hist = np.zeros((nt, nc))
+    uc_hist = np.zeros((nt, ud.shape[1]))  # rail DOFs under the contacts (w_hist after the loop)
     q_hist = np.zeros((nt, vehicle.n_dofs))
     mon = monitor_sleepers(sym, passage.monitor_x_m)
     mb_hist = np.zeros((nt, mon.size))
@@ -423,17 +431,18 @@ def run_passage_3d(
 
     def record(step):
         F_hist[step] = F
-        w_hist[step] = Dm[step] @ S[0, ud[step]] + gloc[step] * F
+        take(S[0], ud[step], out=uc_hist[step])
         q_hist[step] = Y[0]
         i = filled[0]
         if i == 0:
             filled[1] = step
-        buf_u[i] = S[0, pick]
-        buf_v[i] = S[1, vpick]
+        take(S[0], pick, out=buf_u[i])
+        take(S[1], vpick, out=buf_v[i])
         filled[0] = i + 1
         if i + 1 == BLOCK:
             reduce_block()
 
+    take = np.take
     record(0)
     status, fail_step, nit_total, nit_max = 0, -1, 0, 0
     eye = np.eye(nc)
@@ -450,7 +459,11 @@ def run_passage_3d(
         k = step - g_lo
         matmul(T_pred, S, out=St)
         matmul(T_hht, S, out=xbuf)
-        np.negative(matvec(xflat), out=r)
+        if residuals is None:
+            np.negative(matvec(xflat), out=r)
+        else:
+            residuals[0]()
+            residuals[1]()
         add_load(step - 1, a_al * F)
         matmul(T_pred, Y, out=Yt)
         matmul(T_hht, Y, out=Yx)
@@ -499,6 +512,8 @@ def run_passage_3d(
         Y[2] = qdd
         record(step)
     reduce_block()
+    # rail deflection under each contact: N.u + g F
+    w_hist = np.einsum("sij,sj->si", Dm, uc_hist) + gloc * F_hist
     wall = time.perf_counter() - t_start
     done = nsteps if status == 0 else fail_step - 1
     sl = slice(0, done + 1)
