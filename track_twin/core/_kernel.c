@@ -807,7 +807,22 @@ int tt_track_residual(const Problem *P, const double *zk, const double *zc, doub
 {
     const int n = P->n, bw = P->bw;
     const double *restrict Kd = P->Kd;
+#ifdef TT_HAVE_MXCSR
+    const unsigned int mxcsr = _mm_getcsr();  /* subnormals to zero, as in tt_passage */
+    _mm_setcsr(mxcsr | 0x8040);
+#endif
+    /* interior rows: every diagonal, diagonal by diagonal (vectorised across the rows) */
+    const int lo = bw < n ? bw : n, hi = n - bw > lo ? n - bw : lo;
+    for (int i = lo; i < hi; ++i) r[i] = 0.0;
+    for (int d = 0; d <= 2 * bw; ++d) {
+        const double *restrict kd = Kd + (size_t)d * n;
+        const double *restrict z = zk + d - bw;
+        for (int i = lo; i < hi; ++i) r[i] -= kd[i] * z[i];
+    }
+    /* the bw rows at each end: the diagonals clipped at the matrix */
     for (int i = 0; i < n; ++i) {
+        if (i == lo && hi > lo) i = hi;
+        if (i >= n) break;
         const int d0 = i < bw ? bw - i : 0;                       /* column i + d - bw >= 0 */
         const int d1 = i + bw > n - 1 ? n - 1 - i + bw : 2 * bw;  /* column <= n - 1 */
         double s = 0.0;
@@ -815,5 +830,8 @@ int tt_track_residual(const Problem *P, const double *zk, const double *zc, doub
         r[i] = -s;
     }
     c_submul(P->cnnz, P->ci, P->cj, P->cv, zc, r);
+#ifdef TT_HAVE_MXCSR
+    _mm_setcsr(mxcsr);
+#endif
     return 0;
 }
