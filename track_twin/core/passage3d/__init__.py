@@ -25,8 +25,13 @@ contact forces), then the steady moving state of each decoupled track under its 
 static loads (the 2D run-in, :func:`track_twin.core.passage.problem.run_in`, cached with the
 track's step factors), the vehicle in static balance on the rail line under its wheels with
 the wheelsets moving with the rail (velocities of least kinetic energy: the suspended bodies at
-rest).  The loop is numpy only; it is held to the 2D kernel by the symmetric case (equal left
-and right levels: the antisymmetric track carries nothing and the 3D forces are the 2D ones).
+rest).  The loop is numpy; where the compiled kernel is built, each track's residual, its
+banded solve and the contact Newton of a step run in it
+(:func:`track_twin.core.passage.kernel.track_residual`, ``split_solver``, ``contact_newton``;
+the sparse product, LAPACK and the numpy Newton otherwise, equal to round-off).  The
+compliance G, the contact maps and the window starts of every step are computed before the
+loop.  It is held to the 2D kernel by the symmetric case (equal left and right levels: the
+antisymmetric track carries nothing and the 3D forces are the 2D ones).
 
 Modules: :mod:`.run` (the entry point, start and loop), :mod:`.result`.  May import numpy,
 scipy, the standard library and the rest of :mod:`track_twin.core`.
