@@ -1,7 +1,8 @@
 """track_twin: ament_python package, also installable with pip.
 
 The C extension ``track_twin.core._kernel`` holds the HHT-alpha stepping loop of the coupled
-vehicle/track passage (the hot path).  It needs only a C compiler, and a failed build fails the
+vehicle/track passage (the hot path) and the residual, banded solve and contact Newton of the
+3D passage's step.  It needs only a C compiler, and a failed build fails the
 install with the compiler's message.  ``TRACK_TWIN_NO_KERNEL=1`` builds without it on purpose;
 the package then runs the identical numpy/scipy loop (slower), which the tests hold to the
 kernel wherever the kernel is built.

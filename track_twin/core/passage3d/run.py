@@ -125,6 +125,14 @@ def _step_compliance(ct: _Contacts, cols_of, first: np.ndarray, group: np.ndarra
     return np.ascontiguousarray(out)  # each step's G is handed to the kernel's Newton as (nc, nc)
 
 
+def _bytes_per_step(n_dofs: int, offsets: np.ndarray) -> int:
+    """Memory the passage holds per step (bytes): the histories, the contacts' positions and
+    shape functions, and the contact maps on the stacked state (``Dm``, ``ud``, window starts,
+    the displacements under the contacts: 8 DOFs per distinct wheel position)."""
+    nc, npos = offsets.size, np.unique(offsets).size
+    return 64 + 8 * n_dofs + 256 * nc + 8 * (nc + 3) * 8 * npos
+
+
 def _static_pose(vehicle: Vehicle3DModel, F: np.ndarray, wheel_w: np.ndarray) -> np.ndarray:
     """Vehicle DOFs in static balance under contact forces F with the contacts at ``wheel_w``
     (m, down): least squares on the stacked, consistent system [K; C] q = [g - C^T F; w]."""
@@ -223,7 +231,7 @@ def run_passage_3d(
             f"`passage.start_x_m` = {passage.start_x_m:g} m and `passage.end_x_m` = {passage.end_x_m:g} m"
         )
     check_count((passage.end_x_m - x_lead0 + passage.run_in_m) / (v * dt), what="steps",
-                limit=MAX_PASSAGE_STEPS, bytes_each=64 + 8 * vehicle.n_dofs + 256 * offsets.size,
+                limit=MAX_PASSAGE_STEPS, bytes_each=_bytes_per_step(vehicle.n_dofs, offsets),
                 product=f"(run {passage.end_x_m - x_lead0:g} m + run-in {passage.run_in_m:g} m) / "
                 f"speed {v:.3g} m/s / dt {dt:g} s")
     nsteps = int(round((passage.end_x_m - x_lead0) / (v * dt)))
@@ -391,8 +399,8 @@ def run_passage_3d(
     node_s, node_a = np.maximum(sym.rail_w, 0), ns + np.maximum(anti.rail_w, 0)
     half_s = 0.5 * track.rail_spacing_m
     nsl, nn = track.sleeper_x_m.size, track.node_x_m.size
-    # envelopes and monitors: the states of a block of steps are kept whole and reduced block
-    # by block (one copy per step instead of a dozen array operations)
+    # envelopes and monitors: the DOFs they need are taken into a block of rows each step and
+    # reduced block by block (one take per step instead of a dozen array operations)
     pick = np.concatenate([sl_s, sl_a, seat_s, seat_a, node_s, node_a])
     vpick = np.concatenate([sl_s, sl_a, seat_s, seat_a])
     BLOCK = 256
