@@ -10,6 +10,7 @@ from scipy.optimize import fsolve
 
 from track_twin.core.errors import ConfigError, InputError
 from track_twin.core.passage import PassageConfig, kernel_available
+from track_twin.core.passage.kernel import kernel_expected
 from track_twin.core.profile import Profile
 from track_twin.core.track3d import Track3D
 from track_twin.core.vehicles.extruded import HALF_SPACING_M, ROLL_GYRATION_M, extrude
@@ -297,7 +298,7 @@ def test_ice3_3d_cross_level_keeps_its_reference_numbers(half_vehicle):
     assert np.max(r.monitor_roll_rad) == pytest.approx(ref["monitor_roll_max_rad"], rel=1e-10, abs=0)
 
 
-@pytest.mark.skipif(not kernel_available(), reason="the compiled kernel is not built")
+@pytest.mark.skipif(not kernel_expected(), reason="TRACK_TWIN_NO_KERNEL=1: numpy loop only")
 def test_kernel_solve_and_newton_give_the_lapack_and_numpy_results(half_vehicle, monkeypatch):
     """The loop with the kernel's banded solve and contact Newton against the same loop with
     LAPACK's Cholesky solve and the numpy Newton (what runs without the kernel): every output
@@ -323,7 +324,7 @@ def test_kernel_solve_and_newton_give_the_lapack_and_numpy_results(half_vehicle,
             assert np.max(np.abs(x - y)) <= 1e-12 * np.max(np.abs(x)), f.name
 
 
-@pytest.mark.skipif(not kernel_available(), reason="the compiled kernel is not built")
+@pytest.mark.skipif(not kernel_expected(), reason="TRACK_TWIN_NO_KERNEL=1: numpy loop only")
 def test_kernel_pieces_against_lapack_and_numpy():
     """tt_split_solve against LAPACK's banded Cholesky solve on both decoupled tracks (1e-13
     relative: the same factorisation in another order), tt_track_residual against the sparse

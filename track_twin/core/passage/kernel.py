@@ -77,17 +77,16 @@ def _load_kernel():
     lib.tt_output_size.restype = ctypes.c_size_t
     if lib.tt_problem_size() != ctypes.sizeof(_CProblem) or lib.tt_output_size() != ctypes.sizeof(_COutput):
         return None  # layout mismatch: a stale build; the numpy loop is used instead
+    if not all(hasattr(lib, f) for f in ("tt_split_solve", "tt_track_residual", "tt_contact_newton")):
+        return None  # built from an older _kernel.c (without the 3D step's pieces): stale
     lib.tt_passage.argtypes = [ctypes.POINTER(_CProblem), ctypes.POINTER(_COutput)]
     lib.tt_passage.restype = ctypes.c_int
-    if hasattr(lib, "tt_split_solve"):
-        lib.tt_split_solve.argtypes = [ctypes.POINTER(_CProblem), _dp, _dp]
-        lib.tt_split_solve.restype = ctypes.c_int
-    if hasattr(lib, "tt_track_residual"):
-        lib.tt_track_residual.argtypes = [ctypes.POINTER(_CProblem), _dp, _dp, _dp]
-        lib.tt_track_residual.restype = ctypes.c_int
-    if hasattr(lib, "tt_contact_newton"):
-        lib.tt_contact_newton.argtypes = [ctypes.POINTER(_CProblem)] + [ctypes.c_void_p] * 4
-        lib.tt_contact_newton.restype = ctypes.c_int
+    lib.tt_split_solve.argtypes = [ctypes.POINTER(_CProblem), _dp, _dp]
+    lib.tt_split_solve.restype = ctypes.c_int
+    lib.tt_track_residual.argtypes = [ctypes.POINTER(_CProblem), _dp, _dp, _dp]
+    lib.tt_track_residual.restype = ctypes.c_int
+    lib.tt_contact_newton.argtypes = [ctypes.POINTER(_CProblem)] + [ctypes.c_void_p] * 4
+    lib.tt_contact_newton.restype = ctypes.c_int
     return lib
 
 
@@ -314,7 +313,7 @@ def split_solver(track, factors, r: np.ndarray):
     """
     lib = _KERNEL
     bw = track.half_bandwidth
-    if lib is None or not hasattr(lib, "tt_split_solve") or bw not in (4, 5):
+    if lib is None or bw not in (4, 5):
         return None
     if not (r.dtype == np.float64 and r.flags.c_contiguous and r.shape == (track.n_dof,)):
         raise ValueError("split_solver needs a contiguous float64 vector of the track's DOFs")
@@ -351,7 +350,7 @@ def contact_newton(n_contacts: int, CH: float, tol: float, maxit: int):
     (start in, solution out), ``G`` (n, n) and ``dstar`` (n,) C-contiguous float64.
     """
     lib = _KERNEL
-    if lib is None or not hasattr(lib, "tt_contact_newton") or not 1 <= n_contacts <= 128:
+    if lib is None or not 1 <= n_contacts <= 128:
         return None
     prob = _CProblem(nw=n_contacts, CH=float(CH), tol=float(tol), maxit=int(maxit))
     it = ctypes.c_int(0)
@@ -373,7 +372,7 @@ def track_residual(track, zk: np.ndarray, zc: np.ndarray, r: np.ndarray):
     The three vectors must stay alive and in place while the function is used.
     """
     lib = _KERNEL
-    if lib is None or not hasattr(lib, "tt_track_residual"):
+    if lib is None:
         return None
     n, bw = track.n_dof, track.half_bandwidth
     for x in (zk, zc, r):
