@@ -9,7 +9,7 @@ import scipy.linalg as sla
 from scipy.optimize import fsolve
 
 from track_twin.core.errors import ConfigError, InputError
-from track_twin.core.passage import PassageConfig, kernel_available
+from track_twin.core.passage import PassageConfig
 from track_twin.core.passage.kernel import kernel_expected
 from track_twin.core.profile import Profile
 from track_twin.core.track3d import Track3D
