@@ -15,6 +15,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/TrackSurvey.msg"
   "msg/WaysideSensors.msg"
   "msg/TrainEvent.msg"
+  "msg/SettlementBand.msg"
+  "msg/QualityBand.msg"
   "srv/GetState.srv"
   "srv/Reset.srv"
   DEPENDENCIES std_msgs

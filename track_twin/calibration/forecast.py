@@ -29,9 +29,9 @@ from scipy import stats
 
 from ..core.en13848 import band_filter, segment_sd
 from ..core.errors import InputError
-from .posterior import CalibrationData, Posterior, _Model, quantiles
+from .posterior import _D_FLOOR_M, CalibrationData, Posterior, _Model, quantiles
 
-__all__ = ["forecast", "linear_baseline", "survey_d1_max", "survey_sd"]
+__all__ = ["draw_rates", "forecast", "linear_baseline", "survey_d1_max", "survey_sd"]
 
 
 def _fill(z: np.ndarray) -> np.ndarray:
@@ -71,6 +71,35 @@ def survey_sd(data: CalibrationData) -> np.ndarray:
 def survey_d1_max(data: CalibrationData) -> np.ndarray:
     """(K,) largest |D1| of each (registered, low-passed) survey over the section, m."""
     return np.array([float(np.max(np.abs(_d1(np.asarray(y, dtype=float), data)))) for y in data.levels_m])
+
+
+def draw_rates(posterior: Posterior, deflection_m, draws=None) -> np.ndarray:
+    r"""Settlement rate of each sleeper under each posterior draw, m/cycle.
+
+    :math:`r_{ij} = 10^{-3}\,\alpha_{\mathrm{mm},i}\, f_{ij}\, (10^3 d_j)^{\beta_i}`: draw i's own
+    α, β and factor field applied to the same deflections.  The one implementation of the
+    forecast's rates: :func:`forecast` and the ROS ensemble (:mod:`.ensemble`) both use it.
+
+    Parameters
+    ----------
+    posterior : the calibration's posterior
+    deflection_m : (n_sleepers,) largest downward deflection of each sleeper in one passage, m
+    draws : indices of the posterior's samples (default: all)
+
+    Returns
+    -------
+    (n_draws, n_sleepers) rates, m/cycle
+    """
+    d = np.asarray(deflection_m, dtype=float)
+    th = posterior.samples if draws is None else posterior.samples[np.asarray(draws, dtype=int)]
+    cells = np.arange(d.size) // posterior.cell_sleepers
+    phi = th[:, 3 + posterior.n_offsets:]
+    if phi.shape[1] != int(cells[-1]) + 1:
+        raise InputError(f"the posterior has {phi.shape[1]} factor cells of {posterior.cell_sleepers} sleeper(s), "
+                         f"the deflections {d.size} sleepers")
+    ell = np.log(1e3 * np.maximum(d, _D_FLOOR_M))
+    # the same operations, in the same order, as the likelihood's rates: the same bits
+    return 1e-3 * np.exp(th[:, :1] + phi[:, cells] + th[:, 1:2] * ell[None, :])
 
 
 def _date(start: str, days: float) -> str | None:
@@ -187,8 +216,8 @@ def forecast(
     masks, segs = _segments(data)
     q = data.quality
     n_seg = len(masks)
-    ell_f = np.log(1e3 * np.maximum(np.asarray(data.forecast_deflection_m, dtype=float), 1e-9))
     draws = posterior.samples[: int(n_draws)]
+    rates_f = draw_rates(posterior, data.forecast_deflection_m, np.arange(draws.shape[0]))
     sd = np.empty((draws.shape[0], n_seg, t.size))
     d1max = np.empty((draws.shape[0], t.size))
     reach = {"d1_max_al": [], "d1_max_il": [], "d1_max_ial": []}
@@ -203,8 +232,7 @@ def forecast(
         mu = model.mu_hat(th)
         u = model.displacement(th)
         now = mu + u[-1]
-        r_f = model.rates(th, ell=ell_f[None, :])[0]
-        g = data.carry @ r_f  # level change per cycle, m/cycle
+        g = data.carry @ rates_f[i]  # level change per cycle, m/cycle
         a, b = _d1(now, data), _d1(np.where(np.isfinite(now), g, np.nan), data)
         for j, m in enumerate(masks):
             aj, bj = a[m] - a[m].mean(), b[m] - b[m].mean()

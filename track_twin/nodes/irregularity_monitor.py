@@ -21,6 +21,12 @@ origin gets a partial segment more; gaps up to ``survey_max_gap_m`` interpolated
 date, ``segment_start_m`` in chainage; latched, depth 16) with a ``survey`` status that also holds
 the SD of D2 (25-70 m) per segment.  It does not enter the D1 history of the predictions.
 
+An ensemble band on ``track/settlement_band`` (the accumulator run with a posterior) gets the
+same rule per draw — each draw's D1-max history, its trend over the last ``trend_window``
+points, the cycles at which it reaches AL and IL — and the 5/50/95 % quantiles over the draws,
+with their dates, on ``track/quality_band`` (QualityBand, latched).  A draw that does not reach
+a limit counts as later than any (a quantile on such draws is NaN, its date "").
+
 Run: ``irregularity_monitor --ros-args -p config_file:=config/paper.yaml`` (the traffic rate and the
 start date are the config's ``prediction.traffic_rate`` and ``prediction.start_date``, shared by
 the whole graph).
@@ -37,7 +43,7 @@ from typing import Any, Mapping
 import numpy as np
 from rclpy.node import Node
 
-from ..core.en13848 import CLASSES, evaluate
+from ..core.en13848 import CLASSES, evaluate, limits_for
 from ..core.errors import TrackTwinError
 from ..core.params import Config, param
 from ..core.settlement_loop import crossing_cycles, crossing_date
@@ -46,7 +52,7 @@ from .common import graph_setting, header, load_setup, node_main, publisher_qos,
 from .diagnostics import DiagnosticsPublisher, Level
 from .params import ConfigParameters
 
-__all__ = ["IrregularityMonitorNode", "MonitorParams", "limit_cycles", "main", "segment_verdicts"]
+__all__ = ["IrregularityMonitorNode", "MonitorParams", "ensemble_limit_cycles", "limit_cycles", "main", "segment_verdicts"]
 
 _LEVEL = {"ok": Level.OK, "alert": Level.WARN, "intervention": Level.ERROR, "immediate_action": Level.ERROR}
 
@@ -74,6 +80,39 @@ def limit_cycles(cycles: list[float], d1: list[float], limit_m: float, trend: fl
     if math.isfinite(trend) and trend > 0.0:
         return float(cycles[-1] + (limit_m - d1[-1]) / trend)
     return math.nan
+
+
+def ensemble_limit_cycles(cycles, d1_max_m, limit_m: float, trend_window: int) -> tuple[list[float], int]:
+    """5/50/95 % of the cycles at which an ensemble's draws reach ``limit_m``.
+
+    Parameters
+    ----------
+    cycles : (n_points,) load cycles N of the history [cycles]
+    d1_max_m : (n_points, n_draws) D1 max of each draw at each point, m
+    limit_m : the limit, m
+    trend_window : points of each draw's least-squares trend
+
+    Returns
+    -------
+    ([p05, p50, p95], n_reaching) : per draw :func:`limit_cycles` along the draw's own trend; a
+    draw that does not reach the limit counts as later than any, and a quantile that leans on
+    such a draw is NaN; ``n_reaching`` the draws that reach it
+    """
+    n = np.asarray(cycles, dtype=float)
+    h = np.asarray(d1_max_m, dtype=float)
+    pts = n[-int(trend_window):]
+    reach = []
+    for i in range(h.shape[1]):
+        d = h[-int(trend_window):, i]
+        trend = math.nan if pts.size < 2 or np.ptp(pts) == 0.0 else float(np.polyfit(pts, d, 1)[0])
+        reach.append(limit_cycles(n.tolist(), h[:, i].tolist(), limit_m, trend))
+    r = np.asarray(reach)
+    ok = np.isfinite(r)
+    # a finite stand-in larger than every reach (inf makes the interpolation NaN at weight 0);
+    # a quantile beyond the latest draw that reaches the limit leans on one that does not
+    latest = float(np.max(r[ok])) if ok.any() else -math.inf
+    qs = np.quantile(np.where(ok, r, 1e300), [0.05, 0.5, 0.95])
+    return [float(v) if v <= latest else math.nan for v in qs], int(ok.sum())
 
 
 def segment_verdicts(rep: Any) -> list[int]:
@@ -116,8 +155,15 @@ class IrregularityMonitorNode(Node):
         survey_qos = qos_profile(TopicSpec(SURVEY.name, SURVEY.type, "reliable", SURVEY.durability, SURVEY.depth, ""))
         self._survey_sub = self.create_subscription(TrackSurvey, "field/survey", self._on_survey,
                                                     (qos or {}).get("field/survey", survey_qos))
+        from track_twin_msgs.msg import QualityBand, SettlementBand
+
+        self._QualityBand = QualityBand
+        self._band_pub = self.create_publisher(QualityBand, "track/quality_band", publisher_qos("track/quality_band", qos))
+        self._band_sub = self.create_subscription(SettlementBand, "track/settlement_band", self._on_band,
+                                                  publisher_qos("track/settlement_band", qos))
         self._diag = DiagnosticsPublisher(self)
         self.history: list[tuple[float, float]] = []  # (N, D1 max m) of the current run
+        self.band_history: list[tuple[float, np.ndarray]] = []  # (N, D1 max per draw m) of the ensemble
         self._survey_origin_m: float | None = None  # segment origin of the measured surveys
 
     def _on_geometry(self, geo: Any) -> None:
@@ -176,6 +222,32 @@ class IrregularityMonitorNode(Node):
             values.update({f"segment_{k}_start_m": a.start_m, f"segment_{k}_d1_sd_m": a.sd_m,
                            f"segment_{k}_d2_sd_m": b.sd_m, f"segment_{k}_complete": a.complete})
         self._diag.report("survey", _LEVEL[rep.quality_class], q.message, values)
+
+    def _on_band(self, msg: Any) -> None:
+        if not same_run(self, msg):
+            return
+        p = self._params.config
+        speed = p.line_speed_kmh or self.setup.line_speed_kmh
+        d1 = np.asarray(msg.draw_d1_max_m, dtype=float)
+        n = float(msg.load_cycles)
+        if (msg.iteration == 0 or (self.band_history and n < self.band_history[-1][0])
+                or (self.band_history and self.band_history[-1][1].size != d1.size)):
+            self.band_history = []
+        self.band_history.append((n, d1))
+        lim = limits_for(speed, self.setup.base.quality)
+        q = header(self, self._QualityBand(iteration=msg.iteration, load_cycles=n, ensemble_size=d1.size,
+                                           alert_limit_m=lim.al_m, intervention_limit_m=lim.il_m), msg.header.stamp)
+        q.d1_max_p05_m, q.d1_max_p50_m, q.d1_max_p95_m = (float(v) for v in np.quantile(d1, [0.05, 0.5, 0.95]))
+        cycles = [h[0] for h in self.band_history]
+        hist = np.array([h[1] for h in self.band_history])  # (points, draws)
+        for name, limit in (("alert_limit", lim.al_m), ("intervention_limit", lim.il_m)):
+            qs, reaching = ensemble_limit_cycles(cycles, hist, limit, p.trend_window)
+            if name == "intervention_limit":
+                q.draws_reaching_intervention_limit = reaching
+            for tag, c in zip(("p05", "p50", "p95"), qs):
+                setattr(q, f"cycles_to_{name}_{tag}", c)
+                setattr(q, f"date_{name}_{tag}", self._date(c))
+        self._band_pub.publish(q)
 
     def trend(self) -> float:
         """Least-squares slope of D1 max against N over the last ``trend_window`` points (m/cycle)."""

@@ -18,6 +18,16 @@ other nodes stamp what they derive from a geometry with the geometry's stamp).  
 N = 0 rather than from a calendar date keeps ``builtin_interfaces/Time`` (int32 seconds) clear of
 2038 for any service life; the dates are in ``track/quality``.
 
+Ensemble: with ``posterior_file`` (a ``track-twin calibrate`` posterior.json) the node also
+advances ``ensemble_size`` posterior draws, chosen by ``ensemble_seed``
+(:class:`~track_twin.calibration.ensemble.Ensemble`: each draw its own α, β and factor field on
+α, under the same passage deflections as the nominal loop), and publishes
+``track/settlement_band`` (SettlementBand, latched) at the start and after every increment: the
+5/50/95 % settlement per sleeper and SD of D1 per segment over the draws, and each draw's
+largest settlement and D1 max (what the monitor's band of limit dates is computed from).  The
+nominal loop — its ΔN, its stops, its geometry — is unchanged by the ensemble.  Not with
+``replay_plan`` (the measured traffic has no traffic components to share ΔN).
+
 Run: ``settlement_accumulator --ros-args -p config_file:=config/paper.yaml``
 """
 
@@ -57,6 +67,9 @@ class AccumulatorParams(Config):
     publish_clock: bool = param(False, unit="-", doc="publish /clock = the section's service time (N / traffic rate since N = 0) and stamp with it; for use_sim_time")
     traffic_rate: float | None = param(None, unit="axles/day", doc="read-only: prediction.traffic_rate of the config (the /clock's rate); a different value is refused", gt=0.0)
     replay_plan: str = param("", unit="-", doc="measured traffic: a replay plan (JSON); the trains on field/train_events drive the loop (measured_traffic.py); '' = the config's traffic")
+    posterior_file: str = param("", unit="-", doc="a `track-twin calibrate` posterior.json: also advance an ensemble of its draws and publish track/settlement_band; '' = no ensemble")
+    ensemble_size: int = param(20, unit="-", doc="posterior draws in the ensemble (with posterior_file)", ge=2, le=100000)
+    ensemble_seed: int = param(0, unit="-", doc="seed of the choice of the ensemble's draws among the posterior's (with posterior_file)", ge=0, le=2**31 - 1)
 
 
 class SettlementAccumulatorNode(Node):
@@ -105,6 +118,10 @@ class SettlementAccumulatorNode(Node):
         self._geometry = None
         self._settlement = None
         self._measured = None
+        self._ensemble = None
+        self._tau_draws: np.ndarray | None = None
+        if p.posterior_file:
+            self._init_ensemble(p, qos)
         if p.replay_plan:
             from .measured_traffic import MeasuredTraffic
 
@@ -114,6 +131,23 @@ class SettlementAccumulatorNode(Node):
         else:
             self._report(Level.OK, "waiting for ~/reset to start")
 
+    def _init_ensemble(self, p: AccumulatorParams, qos: Mapping[str, Any] | None) -> None:
+        from ..calibration.ensemble import Ensemble
+
+        if p.replay_plan:
+            raise ConfigError("parameter `posterior_file` runs on the config's traffic, not with `replay_plan`")
+        try:
+            self._ensemble = Ensemble.load(p.posterior_file, self._sleeper_x, p.ensemble_size, p.ensemble_seed)
+        except InputError as exc:
+            raise ConfigError(f"parameter `posterior_file`: {exc}") from None
+        from track_twin_msgs.msg import SettlementBand
+
+        self._Band = SettlementBand
+        self._band_pub = self.create_publisher(SettlementBand, "track/settlement_band",
+                                               publisher_qos("track/settlement_band", qos))
+        self.get_logger().info(f"ensemble of {self._ensemble.size} posterior draws (seed {p.ensemble_seed}) "
+                               f"from {p.posterior_file}")
+
     # -- the loop -------------------------------------------------------------------------------
     def start(self, load_cycles: float) -> None:
         """(Re)start from the initial geometry at N = ``load_cycles``; publish it."""
@@ -122,6 +156,9 @@ class SettlementAccumulatorNode(Node):
             self.acc.state = AccumulatedSettlement(float(load_cycles), np.zeros(self._sleeper_x.size))
         self.iteration, self._pending, self._settlement = 0, {}, None
         self.state = "running"
+        if self._ensemble is not None:
+            self._tau_draws = np.zeros((self._ensemble.size, self._sleeper_x.size))
+            self._publish_band(0.0)
         self._publish_geometry(self._level0.copy(), no_passage=False)
         self.get_logger().info(f"loop started at N = {self.acc.cycles:g} cycles ({self._n_comp} traffic component(s))")
         self._report(Level.OK, "running")
@@ -169,6 +206,9 @@ class SettlementAccumulatorNode(Node):
         tau = self.acc.state.tau_m
         level = self._level0 + np.asarray(self.setup.settlement_to_level(tau.copy()), dtype=float)
         self._publish_settlement(step.delta_cycles)
+        if self._ensemble is not None:
+            self._tau_draws += self._ensemble.increment(d_all, self.config.shares, step.delta_cycles)
+            self._publish_band(step.delta_cycles)
         stop = step.stop_reason
         self._publish_geometry(level, no_passage=stop is not None and not self.config.final_passage)
         if stop is None:
@@ -230,6 +270,35 @@ class SettlementAccumulatorNode(Node):
         s.stop, s.stop_reason = reason is not None, STOP_CODES.get(reason, "")
         self._settlement = s
         self._set_pub.publish(s)
+
+    def _publish_band(self, delta: float) -> None:
+        """SettlementBand of the ensemble's current settlements (module docstring)."""
+        from ..core.en13848 import evaluate
+        from ..core.profile import Profile
+
+        tau = self._tau_draws
+        sd, d1 = [], []
+        starts: list[float] = []
+        for t in tau:  # each draw's geometry, judged as the monitor judges the nominal one
+            level = self._level0 + np.asarray(self.setup.settlement_to_level(t.copy()), dtype=float)
+            rep = evaluate(Profile(np.asarray(self.setup.grid_x_m, float), level), self.setup.base.quality,
+                           self.setup.line_speed_kmh)
+            sd.append([s.sd_m for s in rep.segments])
+            d1.append(rep.d1_max_m)
+            starts = [s.start_m for s in rep.segments]
+        qs, qsd = np.quantile(tau, [0.05, 0.5, 0.95], axis=0), np.quantile(np.asarray(sd), [0.05, 0.5, 0.95], axis=0)
+        ens = self._ensemble
+        b = header(self, self._Band(iteration=self.iteration, load_cycles=float(self.acc.cycles),
+                                    delta_cycles=float(delta), law=ens.law, posterior_file=ens.path,
+                                    seed=ens.seed), self._stamp())
+        b.draw_index = [int(i) for i in ens.draws]
+        b.sleeper_x_m = self._sleeper_x.tolist()
+        b.settlement_p05_m, b.settlement_p50_m, b.settlement_p95_m = (q.tolist() for q in qs)
+        b.segment_start_m = starts
+        b.segment_sd_p05_m, b.segment_sd_p50_m, b.segment_sd_p95_m = (q.tolist() for q in qsd)
+        b.draw_settlement_max_m = np.max(tau, axis=1).tolist()
+        b.draw_d1_max_m = [float(v) for v in d1]
+        self._band_pub.publish(b)
 
     def _report(self, level: Level, message: str) -> None:
         acc = self.acc

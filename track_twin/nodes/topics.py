@@ -44,6 +44,12 @@ TOPICS: tuple[TopicSpec, ...] = (
     TopicSpec("field/quality", "track_twin_msgs/msg/TrackQuality", "reliable", "transient_local", 16,
               "EN 13848 quality of each measured survey (field/survey) on 200 m segments of the line's "
               "chainage; by irregularity_monitor (source \"measured\"; latched, every survey of a run)"),
+    TopicSpec("track/settlement_band", "track_twin_msgs/msg/SettlementBand", "reliable", "transient_local", 1,
+              "with a posterior (posterior_file): the 5/50/95 % settlement and SD per segment over an ensemble "
+              "of posterior draws, per increment; by settlement_accumulator"),
+    TopicSpec("track/quality_band", "track_twin_msgs/msg/QualityBand", "reliable", "transient_local", 1,
+              "cycles and dates to AL and IL at 5/50/95 % over the ensemble (track/settlement_band); "
+              "by irregularity_monitor"),
     TopicSpec("vehicle/state", "track_twin_msgs/msg/VehicleState", "best_effort", "volatile", 10,
               "decimated live vehicle state for plots; by train_passage"),
     TopicSpec("diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "reliable", "volatile", 10,

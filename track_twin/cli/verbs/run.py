@@ -57,6 +57,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "`track-twin export REPORT/prediction.json --out DIR` writes; needs `section` in the config)")
     parser.add_argument("--export-to", choices=("csv", "geojson", "ifc", "all"), default="all",
                         help="what --export writes (as export's --to; default all)")
+    parser.add_argument("--posterior", metavar="FILE",
+                        help="a `track-twin calibrate` posterior.json of this section: the accumulator also runs an "
+                        "ensemble of its draws and publishes the forecast band (track/settlement_band; the monitor: "
+                        "track/quality_band, cycles and dates to AL and IL at 5/50/95 %%)")
+    parser.add_argument("--ensemble-size", type=int, default=20, metavar="N",
+                        help="posterior draws in the ensemble (default 20; with --posterior)")
+    parser.add_argument("--ensemble-seed", type=int, default=0, metavar="S",
+                        help="seed of the choice of the draws (default 0: the same draws, the same band)")
     add_live_arguments(parser)
     add_json(parser)
 
@@ -125,6 +133,18 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"bag directory {bag} exists already; choose another --bag")
     out = Path(args.out) if args.out else bag.with_name(bag.name + "_report")
     params = check_params_file(args.params_file) if args.params_file else None
+    extra_args: dict[str, list[str]] = {}
+    ensemble = None
+    if args.posterior:
+        from ...calibration.ensemble import Ensemble
+
+        if not 0 <= args.ensemble_seed < 2**31:
+            raise ConfigError(f"`--ensemble-seed` must be 0 to {2**31 - 1}, got {args.ensemble_seed}")
+        # checked here, before the graph starts: the node would refuse it the same way, later
+        ensemble = Ensemble.load(args.posterior, setup.sleeper_x_m, args.ensemble_size, args.ensemble_seed)
+        extra_args["settlement_accumulator"] = [
+            "-p", f"posterior_file:={Path(args.posterior).resolve()}", "-p", f"ensemble_size:={args.ensemble_size}",
+            "-p", f"ensemble_seed:={args.ensemble_seed}"]
     exporter = None
     if args.export:
         from .export import Exporter
@@ -141,7 +161,7 @@ def run(args: argparse.Namespace) -> int:
         str(Path(args.config).resolve()) if args.config else None, bag, out / "logs", ros_env(),
         params_file=params, timeout_s=args.timeout, sim_time=args.sim_time, namespace=namespace,
         domain_id=domain, allow_shared_domain=args.allow_shared_domain, heartbeat_timeout_s=args.heartbeat_timeout,
-        extra_children=live, extra_waits={name: LIVE_WAITS for name in live},
+        extra_children=live, extra_waits={name: LIVE_WAITS for name in live}, extra_args=extra_args,
     )
     if live:
         launcher.say(live_urls(args))
@@ -157,7 +177,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         if importer.is_alive():
             importer.join()
-        return _report(args, setup, outcome, bag, out, exporter)
+        return _report(args, setup, outcome, bag, out, exporter, ensemble)
     except _Terminated as t:
         sys.stderr.write(f"track-twin run: stopped by signal {t.signum} while writing the report; "
                          f"the bag {bag} is complete\n")
@@ -194,7 +214,7 @@ def _failed(outcome: Any, bag: Path, out: Path) -> int:
 
 
 def _report(args: argparse.Namespace, setup: Any, outcome: Any, bag: Path, out: Path,
-            exporter: Any = None) -> int:
+            exporter: Any = None, ensemble: Any = None) -> int:
     t0 = time.monotonic()
     from ...scenario.figures import save
     from ...scenario.prediction_figures import contact_force_figure, profile_evolution_figure, settlement_vs_cycles_figure
@@ -241,6 +261,7 @@ def _report(args: argparse.Namespace, setup: Any, outcome: Any, bag: Path, out: 
         "quality_class": None if q is None else q.quality_class,
         "monitor_live_estimate": _monitor_estimate(q),
         "config": result.config,
+        "ensemble": None if ensemble is None else ensemble.describe(),
         "topics": dict(sorted(rec.counts.items())), "timings_s": t,
     }
     lines = [
