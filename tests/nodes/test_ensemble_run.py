@@ -92,6 +92,10 @@ def test_run_publishes_the_band_of_the_posteriors_draws(launch, ros_procs, tmp_p
     q = qbands[-1]
     assert q.draws_reaching_intervention_limit == SIZE and q.cycles_to_intervention_limit_p50 == 0.0
     assert q.date_intervention_limit_p50 == summary["date_intervention_limit"] == "2030-01-01"
+    # the report's band is the last recorded one
+    band = summary["ensemble"]["band"]
+    assert band["settlement_max_m"]["median"] == max(bands[-1].settlement_p50_m)
+    assert band["intervention_limit"]["date"]["median"] == "2030-01-01" and band["draws_reaching_intervention_limit"] == SIZE
 
 
 def test_a_posterior_of_another_section_is_refused_before_the_graph_starts(ros_procs, tmp_path, posterior_file):

@@ -213,6 +213,49 @@ def _failed(outcome: Any, bag: Path, out: Path) -> int:
     return outcome.code
 
 
+def _band_summary(bag: Path, namespace: str) -> dict[str, Any]:
+    """The last forecast band of the run (track/settlement_band, track/quality_band) as JSON."""
+    from ...bag import BagReader
+
+    ns = "" if namespace in ("", "/") else "/" + namespace.strip("/")
+    with BagReader(bag) as r:
+        bands = [m.decode() for m in r.messages(f"{ns}/track/settlement_band")]
+        qbands = [m.decode() for m in r.messages(f"{ns}/track/quality_band")]
+    if not bands or not qbands:
+        return {"band": None}
+    b, q = bands[-1], qbands[-1]
+    nan = (lambda v: None if not math.isfinite(v) else float(v))
+    return {"band": {
+        "iteration": int(b.iteration), "load_cycles": float(b.load_cycles),
+        "settlement_max_m": {"p05": max(b.settlement_p05_m), "median": max(b.settlement_p50_m),
+                             "p95": max(b.settlement_p95_m)},
+        "d1_max_m": {"p05": q.d1_max_p05_m, "median": q.d1_max_p50_m, "p95": q.d1_max_p95_m},
+        **{f"{k}_limit": {"cycles": {t: nan(getattr(q, f"cycles_to_{k}_limit_{s}")) for t, s in
+                                     (("p05", "p05"), ("median", "p50"), ("p95", "p95"))},
+                          "date": {t: getattr(q, f"date_{k}_limit_{s}") or None for t, s in
+                                   (("p05", "p05"), ("median", "p50"), ("p95", "p95"))}}
+           for k in ("alert", "intervention")},
+        "draws_reaching_intervention_limit": int(q.draws_reaching_intervention_limit)}}
+
+
+def _band_lines(ens: dict[str, Any]) -> list[str]:
+    b = ens.get("band")
+    if b is None:
+        return [f"  forecast band:       none recorded ({ens['ensemble_size']} draws of {ens['posterior_file']})"]
+    s, d = b["settlement_max_m"], b["d1_max_m"]
+    il = b["intervention_limit"]
+
+    def when(k: str) -> str:
+        c, t = il["cycles"][k], il["date"][k]
+        return "not reached" if c is None else f"{c:,.0f} cycles" + (f" ({t})" if t else "")
+
+    return [f"  forecast band:       {ens['ensemble_size']} posterior draws (seed {ens['seed']}): max settlement "
+            f"{_mm(s['median'])} (5-95 %: {_mm(s['p05'])} to {_mm(s['p95'])}), D1 max {_mm(d['median'])} "
+            f"({_mm(d['p05'])} to {_mm(d['p95'])})",
+            f"                       IL: {when('median')} (5 %: {when('p05')}, 95 %: {when('p95')}; "
+            f"{b['draws_reaching_intervention_limit']} of {ens['ensemble_size']} draws reach it)"]
+
+
 def _report(args: argparse.Namespace, setup: Any, outcome: Any, bag: Path, out: Path,
             exporter: Any = None, ensemble: Any = None) -> int:
     t0 = time.monotonic()
@@ -261,7 +304,7 @@ def _report(args: argparse.Namespace, setup: Any, outcome: Any, bag: Path, out: 
         "quality_class": None if q is None else q.quality_class,
         "monitor_live_estimate": _monitor_estimate(q),
         "config": result.config,
-        "ensemble": None if ensemble is None else ensemble.describe(),
+        "ensemble": None if ensemble is None else {**ensemble.describe(), **_band_summary(bag, outcome.namespace)},
         "topics": dict(sorted(rec.counts.items())), "timings_s": t,
     }
     lines = [
@@ -277,6 +320,8 @@ def _report(args: argparse.Namespace, setup: Any, outcome: Any, bag: Path, out: 
     if q is not None:  # labelled: the monitor's extrapolation is not the report's calculation
         lines.append(f"  monitor's live estimate (D1 trend): IL {_estimate_text(q.cycles_to_intervention_limit, q.date_intervention_limit)}, "
                      f"AL {_estimate_text(q.cycles_to_alert_limit, q.date_alert_limit)}")
+    if ensemble is not None:
+        lines += _band_lines(summary["ensemble"])
     lines += [
         f"  bag:                 {bag}/ ({sum(rec.counts.values())} messages on {len(rec.counts)} topics)",
         f"  figures:             {', '.join(str(out / f) for f in FIGURES)}",
