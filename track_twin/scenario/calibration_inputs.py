@@ -159,8 +159,14 @@ def synthetic_campaign(
     noise_m: float = 0.15e-3,
     alpha_mm: float | None = None,
     beta: float | None = None,
+    law=None,
+    cycles_before: float = 0.0,
 ):
     r"""Surveys and traffic from a known truth on the calibration's own forward model.
+
+    ``law`` (a :class:`track_twin.core.settlement.SettlementLaw`, e.g. Shenton's) replaces
+    Guérin's: each sleeper settles by its factor times the law's own ``settle`` over the
+    interval, from the state at ``cycles_before`` + the cycles since the first survey.
 
     The closed-form counterpart of ``track-twin field simulate``: the twin's nominal track, an
     initial irregularity of its own seed (D1 max 2.5 mm), Guérin's law with α, β drawn as the
@@ -210,7 +216,13 @@ def synthetic_campaign(
         if not out.success:
             raise InputError(f"synthetic truth passage failed: {out.message}")
         d_mm = 1e3 * np.maximum(np.asarray(out.sleeper_deflection_max_m, dtype=float), 0.0)
-        tau = tau + 1e-3 * rate_mm * d_mm**b * ev.total_cycles
+        if law is None:
+            tau = tau + 1e-3 * rate_mm * d_mm**b * ev.total_cycles
+        else:
+            from ..core.settlement import AccumulatedSettlement
+
+            state = AccumulatedSettlement(float(cycles_before) + events.between(times[0], a).total_cycles, tau.copy())
+            tau = tau + factor * law.settle(np.asarray(out.sleeper_deflection_max_m, dtype=float), ev.total_cycles, state)
         taus.append(tau.copy())
     step = 0.25
     xs = np.arange(0.0, grid[-1] + 1e-9, step)
@@ -226,6 +238,6 @@ def synthetic_campaign(
             right[j:j + 12] = np.nan
         surveys.append(Survey(np.round(CHAINAGE_ORIGIN_M + xs + offsets[k], 4), left, right, date=t.date(),
                               line_id="SYNTH", track_id="1", step_m=step, source=f"synthetic_campaign seed {seed}"))
-    truth = {"alpha_mm": a_mm, "beta": b, "alpha_si": guerin_alpha_si(a_mm, b), "weak_sleeper": weak,
+    truth = {"law": None if law is None else law.to_dict(), "alpha_mm": a_mm, "beta": b, "alpha_si": guerin_alpha_si(a_mm, b), "weak_sleeper": weak,
              "factor": factor.tolist(), "offsets_m": offsets, "settlement_max_m": float(np.max(tau))}
     return surveys, events, truth

@@ -29,6 +29,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "survey CSVs in date order (then --traffic)")
     parser.add_argument("--traffic", metavar="FILE.csv", help="train events CSV (with survey CSVs)")
     add_config(parser)
+    parser.add_argument("--law", choices=("guerin", "shenton"), default="guerin",
+                        help="settlement law calibrated (default guerin: alpha, beta; shenton: k1, k2 and the "
+                        "deflection exponent of the library's Shenton law, p = 0.2, reference deflection 1 mm; "
+                        "forecast and the ROS ensemble read Guérin posteriors only)")
+    parser.add_argument("--cycles-before", type=float, default=0.0, metavar="N",
+                        help="with --law shenton: load cycles from the last tamping to the first survey (default 0)")
     parser.add_argument("--cell-sleepers", type=int, default=1,
                         help="adjacent sleepers sharing one factor on alpha (default 1: per sleeper)")
     parser.add_argument("--samples", type=int, default=4000, help="posterior draws kept (default 4000)")
@@ -69,10 +75,18 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--samples must be 1 to 100000, got {args.samples}")
     if args.seed < 0:
         raise InputError(f"--seed must be >= 0, got {args.seed}")
+    if args.law != "shenton" and args.cycles_before:
+        raise InputError("--cycles-before is for --law shenton (Guérin's rate does not depend on N)")
     surveys, events = _inputs(args)
     data = calibration_data(surveys, events, config_of(args))
-    post = calibrate(data, cell_sleepers=args.cell_sleepers, n_samples=args.samples, seed=args.seed)
-    summary = post.summary(data)
+    if args.law == "shenton":
+        from ...calibration.shenton import calibrate_shenton
+
+        post = calibrate_shenton(data, cycles_before=args.cycles_before, cell_sleepers=args.cell_sleepers,
+                                 n_samples=args.samples, seed=args.seed)
+    else:
+        post = calibrate(data, cell_sleepers=args.cell_sleepers, n_samples=args.samples, seed=args.seed)
+    summary = {"law": args.law, **post.summary(data)}
     summary["elapsed_s"] = time.perf_counter() - t0
     summary["inputs"] = [str(p) for p in args.inputs] + ([args.traffic] if args.traffic else [])
     if not post.converged and not args.allow_unconverged:
@@ -84,18 +98,27 @@ def run(args: argparse.Namespace) -> int:
     data.save(out / "data.npz")
     (out / "posterior.json").write_text(to_json({**summary, "posterior": post.to_dict()}) + "\n", encoding="utf-8")
     figs = []
-    if not args.no_figures:
+    if not args.no_figures and args.law == "guerin":  # the figures are of Guérin's alpha and beta
         from ...scenario.calibration_figures import calibration_figures
 
         figs = calibration_figures(summary, post, out)
-    a, b, f = summary["alpha"], summary["beta"], summary["largest_factor"]
+    f = summary["largest_factor"]
+    if args.law == "shenton":
+        k1, k2, m = summary["k1_m"], summary["k2_m_per_cycle"], summary["deflection_exponent"]
+        law_lines = [f"  Shenton k1 {k1['median']:.4g} m (90 %: {k1['p05']:.4g} to {k1['p95']:.4g}), "
+                     f"k2 {k2['median']:.4g} m/cycle (90 %: {k2['p05']:.4g} to {k2['p95']:.4g})",
+                     f"  deflection exponent {m['median']:.3f} (90 %: {m['p05']:.3f} to {m['p95']:.3f}); "
+                     f"{args.cycles_before:,.0f} cycles before the first survey"]
+    else:
+        a, b = summary["alpha"], summary["beta"]
+        law_lines = [f"  alpha {a['median']:.4g} m^(1-beta)/cycle (90 %: {a['p05']:.4g} to {a['p95']:.4g}); "
+                     f"in mm units {summary['alpha_mm']['median']:.4g}",
+                     f"  beta  {b['median']:.3f} (90 %: {b['p05']:.3f} to {b['p95']:.3f})"]
     lines = [
         f"calibrated on {len(data.dates)} surveys ({data.dates[0]} to {data.dates[-1]}), "
         f"{data.cycles[-1]:,.0f} load cycles; converged: {str(post.converged).lower()}",
-        f"  alpha {a['median']:.4g} m^(1-beta)/cycle (90 %: {a['p05']:.4g} to {a['p95']:.4g}); "
-        f"in mm units {summary['alpha_mm']['median']:.4g}",
-        f"  beta  {b['median']:.3f} (90 %: {b['p05']:.3f} to {b['p95']:.3f})",
-        f"  noise sigma {1e3 * summary['sigma_m']['median']:.3f} mm; largest factor on alpha {f['median']:.2f} "
+        *law_lines,
+        f"  noise sigma {1e3 * summary['sigma_m']['median']:.3f} mm; largest factor on {'alpha' if args.law == 'guerin' else 'the law'} {f['median']:.2f} "
         f"(90 %: {f['p05']:.2f} to {f['p95']:.2f}) at sleeper {f['sleeper']}, chainage {f['chainage_m']:.1f} m",
         f"  wrote {out / 'posterior.json'} and {out / 'data.npz'}"
         + "".join(f", {p.name}" for p in figs) + f" in {summary['elapsed_s']:.1f} s",

@@ -51,6 +51,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"{pj}: not JSON ({e})") from None
     if not isinstance(doc, dict) or "posterior" not in doc:
         raise InputError(f"{pj}: not a posterior of `track-twin calibrate` (no `posterior`)")
+    if doc.get("law", "guerin") != "guerin":
+        raise InputError(f"{pj}: a posterior of {doc['law']}'s law; forecast runs Guérin's law only")
     post = Posterior.from_dict(doc["posterior"])
     if args.draws > post.samples.shape[0]:
         raise InputError(f"--draws {args.draws} is more than the posterior's {post.samples.shape[0]} samples")
