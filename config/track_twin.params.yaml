@@ -16,6 +16,9 @@ settlement_accumulator:
     publish_clock: false       # publish /clock = service time (N / traffic rate since N = 0), for use_sim_time
     traffic_rate: .nan         # [axles/day] read-only: NaN = prediction.traffic_rate (the graph's one rate); another value is refused
     replay_plan: ""            # a replay plan (JSON) for measured traffic (track-twin replay --ros); "" = the config's traffic
+    posterior_file: ""         # a `track-twin calibrate` posterior.json: also run an ensemble of its draws (track/settlement_band); "" = none
+    ensemble_size: 20          # posterior draws in the ensemble (with posterior_file)
+    ensemble_seed: 0           # seed of the choice of the draws (with posterior_file)
     diagnostics_period_s: 1.0  # [s] heartbeat on diagnostics; 0 = none
 train_passage:
   ros__parameters:
