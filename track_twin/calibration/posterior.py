@@ -69,9 +69,29 @@ PRIOR: dict[str, float] = {
 _D_FLOOR_M = 1e-9  # a sleeper that does not go down does not settle (rate ~ 0, log finite)
 
 
-def survey_on_grid(chainage_m, level_m, offset_m: float, at_chainage_m, step_m: float):
-    """A survey's level (m) linearly interpolated at ``at_chainage_m`` after adding ``offset_m``
-    to its chainage; NaN where a neighbour is missing or the rows jump (> 1.5 steps).
+def smooth_interpolant(chainage_m, level_m):
+    """Cubic spline through a low-passed survey (:func:`smoothed_survey`), its missing samples
+    bridged linearly (the callers mask them and their neighbourhood).
+
+    Why not linear: a linear interpolation at a fraction f of a step h attenuates a wavelength λ
+    by about 2 f (1 - f) (π h / λ)² (at f = 1/2 and h = 0.25 m: 31 % at 1 m, 8 % at 2 m, both
+    kept by the low-pass), while the first survey, on its own grid, is not interpolated: the
+    later surveys come out smoother than the first by an amount that depends on their offsets,
+    a misfit that the jointly fitted offsets and β absorbed (3-7 cm off on average, against a
+    posterior SD of 1-1.6 cm).  A cubic spline's error falls as the fourth power of h/λ.
+    """
+    from scipy.interpolate import CubicSpline
+
+    c = np.asarray(chainage_m, dtype=float)
+    z = np.asarray(level_m, dtype=float)
+    bad = ~np.isfinite(z)
+    return CubicSpline(c, np.interp(c, c[~bad], z[~bad]) if bad.any() else z)
+
+
+def survey_on_grid(chainage_m, level_m, offset_m: float, at_chainage_m, step_m: float, *, smooth: bool = False):
+    """A survey's level (m) interpolated at ``at_chainage_m`` after adding ``offset_m`` to its
+    chainage (linearly; with ``smooth``, for a low-passed survey, by :func:`smooth_interpolant`);
+    NaN where a neighbour is missing or the rows jump (> 1.5 steps).
 
     Returns ``(level_m, variance_factor)``: :math:`(1-f)^2 + f^2` at fraction f between two
     samples of independent noise (1 on a sample).
@@ -87,6 +107,8 @@ def survey_on_grid(chainage_m, level_m, offset_m: float, at_chainage_m, step_m: 
     ok &= h <= 1.5 * step_m  # missing rows: no interpolation across the jump
     lev = (1.0 - f) * z[jj] + f * z[jj + 1]
     ok &= np.isfinite(lev)
+    if smooth and ok.any():
+        lev = smooth_interpolant(c, z)(at)
     return np.where(ok, lev, np.nan), np.where(ok, (1.0 - f) ** 2 + f**2, 1.0)
 
 
@@ -176,7 +198,7 @@ class CalibrationData:
     def with_offset(self, k: int, offset_m: float) -> None:
         """Re-interpolate survey ``k`` with chainage offset ``offset_m`` (m) in place."""
         lev, fac = survey_on_grid(self.raw_chainage_m[k], self.raw_level_m[k], offset_m,
-                                  self.origin_m + self.x_m, self.step_m)
+                                  self.origin_m + self.x_m, self.step_m, smooth=True)
         self.levels_m[k], self.noise_factor[k] = lev, fac
         self.offsets_m[k] = offset_m
 
@@ -254,6 +276,9 @@ class _Model:
         mask &= mask.sum(axis=0, keepdims=True) >= 2
         self.mask = mask
         self.at = at
+        # the low-passed surveys' interpolants (survey k's level at x is spline_k(x - offset_k))
+        self.splines = [smooth_interpolant(data.raw_chainage_m[k], data.raw_level_m[k]) if self.fit_offsets else None
+                        for k in range(k_s)]
         self.y0 = np.where(mask, y, 0.0)
         # the interpolation's variance factor at the registration's offset (frozen: a weight)
         self.w = np.where(mask, 1.0 / np.asarray(data.noise_factor, dtype=float), 0.0)
@@ -292,15 +317,10 @@ class _Model:
         y = self.y0.copy()
         dy = np.zeros_like(y)
         for k in range(1, self.n_off + 1):
-            c = self.data.raw_chainage_m[k] + off[k - 1]
-            z = self.data.raw_level_m[k]
             m = self.mask[k]
-            q = self.at[m]
-            j = np.clip(np.searchsorted(c, q, side="right") - 1, 0, c.size - 2)
-            h = c[j + 1] - c[j]
-            slope = (z[j + 1] - z[j]) / h
-            y[k, m] = z[j] + (q - c[j]) * slope
-            dy[k, m] = -slope
+            q = self.at[m] - off[k - 1]
+            y[k, m] = self.splines[k](q)
+            dy[k, m] = -self.splines[k](q, 1)
         return y, dy
 
     def rates(self, th, ell=None) -> np.ndarray:

@@ -98,7 +98,7 @@ def calibration_data(
         offsets.append(float(reg.offset_m))
         notes.append(f"survey {k} registered {reg.offset_m:+.3f} m (D1 correlation {reg.correlation:.3f})")
     raw_c, raw_z = zip(*(smoothed_survey(s.chainage_m, s.level("mean"), step, 4.0 * step) for s in surveys))
-    lev = [survey_on_grid(c, z, o, origin + x, step)[0] for c, z, o in zip(raw_c, raw_z, offsets)]
+    lev = [survey_on_grid(c, z, o, origin + x, step, smooth=True)[0] for c, z, o in zip(raw_c, raw_z, offsets)]
     fac = [np.ones(x.size)] * len(lev)  # smooth series: interpolation does not average the noise
     times = [_midnight(s.date) for s in surveys]
     cycles = [0.0]
