@@ -53,14 +53,18 @@ def _timed(line, out: Path, executor) -> tuple[float, list[float]]:
 
 def main() -> int:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--sections", type=int, default=20)
-    ap.add_argument("--section-m", type=float, default=100.0)
-    ap.add_argument("--overlap-m", type=float, default=DEFAULT_OVERLAP_M)
-    ap.add_argument("--tail-m", type=float, default=DEFAULT_TAIL_M)
+    ap.add_argument("--sections", type=int, default=20, help="sections of the line (default 20)")
+    ap.add_argument("--section-m", type=float, default=100.0,
+                    help="length each section keeps, m (default 100)")
+    ap.add_argument("--overlap-m", type=float, default=DEFAULT_OVERLAP_M,
+                    help=f"lead-in run before each kept part, m (default {DEFAULT_OVERLAP_M:g})")
+    ap.add_argument("--tail-m", type=float, default=DEFAULT_TAIL_M,
+                    help=f"run after each kept part, m (default {DEFAULT_TAIL_M:g})")
     ap.add_argument("--delta-cycles", type=float, default=None,
                     help="prediction.delta_cycles (default: the config's, 5e4: 20 blocks to n_max 1e6)")
     ap.add_argument("--repeat", type=int, default=1, help="pairs of runs (1 worker, 2 workers), alternated")
-    ap.add_argument("--workers-list", type=int, nargs="+", default=[8, 64, 512])
+    ap.add_argument("--workers-list", type=int, nargs="+", default=[8, 64, 512],
+                    help="cluster sizes for the 1 000 km arithmetic (default 8 64 512)")
     a = ap.parse_args()
     if a.sections < 20:
         raise SystemExit("bench: the speed-up is measured on a line of >= 20 sections")
