@@ -87,6 +87,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..params import Config, param
 from .model import GRAVITY_M_S2
+from .preset import read_block
 from .model3d import CONTACT_SPACING_M, LEFT_RAIL, RIGHT_RAIL, Vehicle3DModel
 
 __all__ = [
@@ -221,12 +222,7 @@ def _required(cls) -> tuple[str, ...]:
 
 
 def _block(cls, mapping: Any, where: str):
-    if not isinstance(mapping, Mapping):
-        raise ConfigError(f"`{where}` must be a mapping, got {type(mapping).__name__}")
-    for key in _required(cls):
-        if key not in mapping:
-            raise ConfigError(f"`{where}.{key}` is required")
-    return cls.from_mapping(mapping)
+    return read_block(cls, mapping, where, _required(cls))
 
 
 @dataclass(frozen=True)

@@ -103,13 +103,20 @@ _REQUIRED = {
 }
 
 
-def _block(cls, mapping: Any, where: str):
+def read_block(cls, mapping: Any, where: str, required: tuple[str, ...]):
+    """``cls.from_mapping(mapping)`` after checking that ``mapping`` is a mapping holding every
+    key of ``required`` (one-line :class:`ConfigError` naming ``where`` otherwise); shared by
+    the 2D and 3D presets."""
     if not isinstance(mapping, Mapping):
         raise ConfigError(f"`{where}` must be a mapping, got {type(mapping).__name__}")
-    for key in _REQUIRED[cls]:
+    for key in required:
         if key not in mapping:
             raise ConfigError(f"`{where}.{key}` is required")
     return cls.from_mapping(mapping)
+
+
+def _block(cls, mapping: Any, where: str):
+    return read_block(cls, mapping, where, _REQUIRED[cls])
 
 
 @dataclass(frozen=True)
