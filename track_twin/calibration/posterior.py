@@ -500,6 +500,43 @@ def _sigma_start(data: CalibrationData) -> float:
     return max(float(np.sqrt(np.mean(dd * dd) / 6.0)), 1e-6) if dd.size else 1e-4
 
 
+def laplace_fit(model, starts, offsets_of) -> tuple[np.ndarray, np.ndarray, bool, dict]:
+    """The MAP of ``model`` (a negative log posterior returning value and gradient, with
+    ``hessian``, ``bounds``, ``o0``, ``n_off``, ``OFFSET_RANGE_M``, ``n_params``, ``n_eff``) from
+    the best of L-BFGS-B runs at ``starts``, and its Laplace approximation.
+
+    Returns ``(theta, cov, converged, diagnostic)``; ``offsets_of(theta)`` gives the fitted survey
+    offsets, m (converged needs them off their bounds).  Shared by every law's calibration.
+    """
+    best = None
+    for x0 in starts:
+        r = optimize.minimize(model, x0, jac=True, method="L-BFGS-B", bounds=model.bounds(),
+                              options={"maxiter": 5000, "maxfun": 10000, "ftol": 1e-14, "gtol": 1e-8})
+        if best is None or r.fun < best.fun:
+            best = r
+    th = best.x
+    grad = model(th)[1]
+    H = model.hessian(th)
+    eig = np.linalg.eigvalsh(H)
+    gnorm = float(np.max(np.abs(grad)))
+    pd = bool(eig[0] > 0)
+    off = offsets_of(th)
+    on_bound = bool(np.any(np.abs(off - model.o0[1:1 + model.n_off]) > model.OFFSET_RANGE_M - 1e-3))
+    # the gradient at an optimum is zero up to the optimiser's tolerance relative to the curvature
+    converged = bool(pd and not on_bound and gnorm < 1e-2 * max(1.0, math.sqrt(float(eig[-1]))))
+    if pd:
+        cov = np.linalg.inv(H)
+    else:
+        w, v = np.linalg.eigh(H)
+        cov = (v / np.maximum(w, 1e-6 * abs(w).max())) @ v.T
+    cov = 0.5 * (cov + cov.T)
+    diag = {"optimizer": str(best.message), "optimizer_success": bool(best.success), "iterations": int(best.nit),
+            "max_abs_gradient": gnorm, "min_hessian_eigenvalue": float(eig[0]), "n_params": int(model.n_params),
+            "n_data": int(model.n_eff), "neg_log_posterior": float(best.fun),
+            "offset_on_bound": on_bound, "registration_offsets_m": [float(o) for o in model.o0]}
+    return th, cov, converged, diag
+
+
 def calibrate(
     data: CalibrationData,
     *,
@@ -531,34 +568,10 @@ def calibrate(
     pr = {**PRIOR, **(prior or {})}
     model = _Model(data, int(cell_sleepers), pr)
     s0 = math.log(_sigma_start(data))
-    best = None
     # a few starts along the alpha-beta ridge (the data constrain mostly alpha d^beta)
-    for b0 in (pr["beta_mean"] - pr["beta_sd"], pr["beta_mean"], pr["beta_mean"] + pr["beta_sd"]):
-        r = optimize.minimize(model, model.start(pr["log_alpha_mm_mean"], b0, s0), jac=True, method="L-BFGS-B",
-                              bounds=model.bounds(),
-                              options={"maxiter": 5000, "maxfun": 10000, "ftol": 1e-14, "gtol": 1e-8})
-        if best is None or r.fun < best.fun:
-            best = r
-    th = best.x
-    grad = model(th)[1]
-    H = model.hessian(th)
-    eig = np.linalg.eigvalsh(H)
-    gnorm = float(np.max(np.abs(grad)))
-    pd = bool(eig[0] > 0)
-    off = model.split(th)[3]
-    on_bound = bool(np.any(np.abs(off - model.o0[1:1 + model.n_off]) > model.OFFSET_RANGE_M - 1e-3))
-    # the gradient at an optimum is zero up to the optimiser's tolerance relative to the curvature
-    converged = bool(pd and not on_bound and gnorm < 1e-2 * max(1.0, math.sqrt(float(eig[-1]))))
-    if pd:
-        cov = np.linalg.inv(H)
-    else:
-        w, v = np.linalg.eigh(H)
-        cov = (v / np.maximum(w, 1e-6 * abs(w).max())) @ v.T
-    cov = 0.5 * (cov + cov.T)
-    diag = {"optimizer": str(best.message), "optimizer_success": bool(best.success), "iterations": int(best.nit),
-            "max_abs_gradient": gnorm, "min_hessian_eigenvalue": float(eig[0]), "n_params": int(model.n_params),
-            "n_data": int(model.n_eff), "neg_log_posterior": float(best.fun),
-            "offset_on_bound": on_bound, "registration_offsets_m": [float(o) for o in model.o0]}
+    starts = [model.start(pr["log_alpha_mm_mean"], b0, s0)
+              for b0 in (pr["beta_mean"] - pr["beta_sd"], pr["beta_mean"], pr["beta_mean"] + pr["beta_sd"])]
+    th, cov, converged, diag = laplace_fit(model, starts, lambda t: model.split(t)[3])
     return Posterior(th, cov, _draw(th, cov, n_samples, seed), int(cell_sleepers), converged, diag, int(seed), pr,
                      int(model.n_off))
 

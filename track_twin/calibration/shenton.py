@@ -29,10 +29,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy import optimize
 
 from ..core.errors import InputError
-from .posterior import PRIOR, CalibrationData, Posterior, _draw, _Model, _sigma_start, quantiles
+from .posterior import PRIOR, CalibrationData, Posterior, _draw, _Model, _sigma_start, laplace_fit, quantiles
 
 __all__ = ["SHENTON_PRIOR", "ShentonPosterior", "calibrate_shenton"]
 
@@ -216,32 +215,9 @@ def calibrate_shenton(
     pr = dict(SHENTON_PRIOR)
     model = _ShentonModel(data, int(cell_sleepers), pr, float(cycles_before))
     s0 = math.log(_sigma_start(data))
-    best = None
-    for m0 in (pr["deflection_exponent_mean"] - pr["deflection_exponent_sd"], pr["deflection_exponent_mean"],
-               pr["deflection_exponent_mean"] + pr["deflection_exponent_sd"]):
-        r = optimize.minimize(model, model.start(pr["log_k1_mean"], pr["log_k2_mean"], m0, s0), jac=True,
-                              method="L-BFGS-B", bounds=model.bounds(),
-                              options={"maxiter": 5000, "maxfun": 10000, "ftol": 1e-14, "gtol": 1e-8})
-        if best is None or r.fun < best.fun:
-            best = r
-    th = best.x
-    grad = model(th)[1]
-    H = model.hessian(th)
-    eig = np.linalg.eigvalsh(H)
-    gnorm = float(np.max(np.abs(grad)))
-    pd = bool(eig[0] > 0)
-    off = model.split5(th)[4]
-    on_bound = bool(np.any(np.abs(off - model.o0[1:1 + model.n_off]) > model.OFFSET_RANGE_M - 1e-3))
-    converged = bool(pd and not on_bound and gnorm < 1e-2 * max(1.0, math.sqrt(float(eig[-1]))))
-    if pd:
-        cov = np.linalg.inv(H)
-    else:
-        w, v = np.linalg.eigh(H)
-        cov = (v / np.maximum(w, 1e-6 * abs(w).max())) @ v.T
-    cov = 0.5 * (cov + cov.T)
-    diag = {"optimizer": str(best.message), "optimizer_success": bool(best.success), "iterations": int(best.nit),
-            "max_abs_gradient": gnorm, "min_hessian_eigenvalue": float(eig[0]), "n_params": int(model.n_params),
-            "n_data": int(model.n_eff), "neg_log_posterior": float(best.fun),
-            "offset_on_bound": on_bound, "registration_offsets_m": [float(o) for o in model.o0]}
+    starts = [model.start(pr["log_k1_mean"], pr["log_k2_mean"], m0, s0)
+              for m0 in (pr["deflection_exponent_mean"] - pr["deflection_exponent_sd"], pr["deflection_exponent_mean"],
+                         pr["deflection_exponent_mean"] + pr["deflection_exponent_sd"])]
+    th, cov, converged, diag = laplace_fit(model, starts, lambda t: model.split5(t)[4])
     return ShentonPosterior(th, cov, _draw(th, cov, n_samples, seed), int(cell_sleepers), converged, diag, int(seed),
                             pr, int(model.n_off), float(cycles_before))
